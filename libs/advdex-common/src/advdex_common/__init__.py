@@ -1,0 +1,1 @@
+"""AdvDex shared library: JAAS, rotations, canonical hand kinematics, embodiments and stores."""

@@ -1,0 +1,62 @@
+"""Conventions shared by the four command-line tools (CONTRACTS.md section 5)."""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Iterable
+
+import click
+import typer
+from rich.console import Console
+
+from advdex_common.errors import InputError
+
+EXIT_OK, EXIT_INTERNAL, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
+
+stderr = Console(stderr=True, highlight=False)
+
+
+def fail(message: str) -> None:
+    """Print the one-line ``error: ...`` to stderr."""
+    print(f"error: {' '.join(str(message).split())}", file=sys.stderr, flush=True)
+
+
+def run_cli(app: typer.Typer) -> None:
+    """Run a typer app and map exceptions to the contract's exit codes, with no traceback for bad input."""
+    try:
+        code = typer.main.get_command(app).main(standalone_mode=False)
+        sys.exit(code if isinstance(code, int) else EXIT_OK)
+    except click.exceptions.Exit as err:
+        sys.exit(err.exit_code)
+    except (click.exceptions.Abort, KeyboardInterrupt):
+        fail("interrupted")
+        sys.exit(EXIT_INTERRUPTED)
+    except click.exceptions.ClickException as err:
+        fail(err.format_message())
+        sys.exit(EXIT_BAD_INPUT)
+    except InputError as err:
+        fail(str(err))
+        sys.exit(EXIT_BAD_INPUT)
+    except BrokenPipeError:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        sys.exit(EXIT_OK)
+
+
+def paths_from_args_or_stdin(args: Iterable[str] | None) -> list[str]:
+    """Input paths from the arguments; when none are given (or ``-``), one per line from stdin."""
+    args = [a for a in (args or [])]
+    if args and args != ["-"]:
+        return args
+    if sys.stdin is None or sys.stdin.isatty():
+        raise InputError("no input given: pass paths as arguments or pipe them on stdin, one per line")
+    paths = [line.strip() for line in sys.stdin if line.strip()]
+    if not paths:
+        raise InputError("no input given: stdin was empty (expected paths, one per line)")
+    return paths
+
+
+def emit(path_or_uri: str) -> None:
+    """Write one result path or URI to stdout, the only thing stdout carries."""
+    print(path_or_uri, flush=True)

@@ -1,0 +1,1 @@
+"""advdex_eval"""
