@@ -60,3 +60,31 @@ def paths_from_args_or_stdin(args: Iterable[str] | None) -> list[str]:
 def emit(path_or_uri: str) -> None:
     """Write one result path or URI to stdout, the only thing stdout carries."""
     print(path_or_uri, flush=True)
+
+
+def progress(items: list, description: str, *, quiet: bool = False):
+    """Iterate ``items`` with a rich progress bar on stderr, or plain lines when stderr is not a terminal."""
+    total = len(items)
+    if quiet or total == 0:
+        yield from items
+        return
+    if stderr.is_terminal:
+        from rich.progress import Progress
+
+        with Progress(console=stderr, transient=True) as bar:
+            task = bar.add_task(description, total=total)
+            for item in items:
+                yield item
+                bar.advance(task)
+        return
+    step = max(1, total // 10)
+    for k, item in enumerate(items, 1):
+        yield item
+        if k % step == 0 or k == total:
+            print(f"{description}: {k}/{total}", file=sys.stderr, flush=True)
+
+
+def note(message: str, *, quiet: bool = False) -> None:
+    """A log line on stderr."""
+    if not quiet:
+        print(message, file=sys.stderr, flush=True)
