@@ -6,7 +6,6 @@ import os
 import sys
 from collections.abc import Iterable
 
-import click
 import typer
 from rich.console import Console
 
@@ -27,13 +26,17 @@ def run_cli(app: typer.Typer) -> None:
     try:
         code = typer.main.get_command(app).main(standalone_mode=False)
         sys.exit(code if isinstance(code, int) else EXIT_OK)
-    except click.exceptions.Exit as err:
-        sys.exit(err.exit_code)
-    except (click.exceptions.Abort, KeyboardInterrupt):
+    except typer.Exit as err:
+        sys.exit(getattr(err, "exit_code", EXIT_OK))
+    except (typer.Abort, KeyboardInterrupt):
         fail("interrupted")
         sys.exit(EXIT_INTERRUPTED)
-    except click.exceptions.ClickException as err:
-        fail(err.format_message())
+    except typer.exceptions.TyperException as err:  # usage errors of the command line
+        message = err.format_message() if hasattr(err, "format_message") else str(err)
+        if type(err).__name__ == "NoArgsIsHelpError":
+            print(message, file=sys.stderr)
+        else:
+            fail(message)
         sys.exit(EXIT_BAD_INPUT)
     except InputError as err:
         fail(str(err))

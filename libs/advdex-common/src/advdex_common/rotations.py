@@ -30,6 +30,7 @@ from advdex_common.errors import InputError
 
 # Below this squared angle (or squared sine), closed forms divide by ~0: use their Taylor series instead.
 _SMALL_SQUARED = 1e-6
+_NUMPY_BLOCK = 65536
 
 
 def _rotation_op(name: str, trailing: tuple[int, ...]) -> Callable:
@@ -46,8 +47,12 @@ def _rotation_op(name: str, trailing: tuple[int, ...]) -> Callable:
             if tuple(x.shape[len(x.shape) - len(trailing) :]) != trailing:
                 expected = ", ".join(["..."] + [str(n) for n in trailing])
                 raise InputError(f"{fn.__name__}: {name} must have shape [{expected}], got {tuple(x.shape)}")
-            result = fn(x)
-            return result.numpy().astype(out_dtype) if is_numpy else result
+            if not is_numpy:
+                return fn(x)
+            # numpy batches go through in cache-sized blocks: several times faster than one huge batch
+            flat = x.reshape(-1, *trailing)
+            result = torch.cat([fn(block) for block in flat.split(_NUMPY_BLOCK)]) if len(flat) else fn(flat)
+            return result.reshape(*x.shape[: x.ndim - len(trailing)], *result.shape[1:]).numpy().astype(out_dtype)
 
         return wrapper
 

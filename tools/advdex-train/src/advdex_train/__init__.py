@@ -1,1 +1,1 @@
-"""advdex_train"""
+"""advdex-train: Train the domain-adversarial VLM-DiT policy (JAAS action chunks, DiT action expert with AdaLN-Zero, gradient-reversal domain discriminator) on mixtures of JAAS stores."""

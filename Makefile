@@ -1,0 +1,26 @@
+# Every target installs uv when it is missing and syncs the locked environment first.
+SHELL := bash
+UV := $(shell command -v uv 2>/dev/null || { python3 -m pip install --quiet uv >&2 && command -v uv || echo python3 -m uv; })
+RUN := $(UV) run --frozen
+
+.PHONY: sync demo test bench lint format
+
+sync:
+	$(UV) sync --frozen
+
+demo: sync
+	$(RUN) bash scripts/demo.sh
+
+test: sync
+	$(RUN) pytest
+
+bench: sync
+	$(RUN) python bench/run_all.py
+
+lint: sync
+	$(RUN) ruff check .
+	$(RUN) ruff format --check .
+
+format: sync
+	$(RUN) ruff check --fix .
+	$(RUN) ruff format .
