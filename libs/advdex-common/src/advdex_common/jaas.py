@@ -58,7 +58,9 @@ def slice_of(name: str) -> slice:
     ``"right.thumb.cmc.x"``, ``"left"``."""
     found = _group_slice(name, SLOT_NAMES)
     if found is None:
-        raise KeyError(f"unknown JAAS slot or group {name!r} (e.g. 'right.index', 'left.wrist.r6d', 'right.index.pip.z')")
+        raise KeyError(
+            f"unknown JAAS slot or group {name!r} (e.g. 'right.index', 'left.wrist.r6d', 'right.index.pip.z')"
+        )
     return found
 
 

@@ -20,6 +20,9 @@ wrist_frame:
 joints:
   # vendor order (shared/reference/dexh13.md): index 0,1,2 · middle 0,1,2 · ring 0,1,2 · thumb 0,1,2,3.
   # joint_3 of index/middle/ring is passive, coupled 1:1 to joint_2: it fills the `dip.z` slot.
+  # At rest the DexH13 thumb's joints 2 and 3 turn about the palm normal, sweeping the tip across the palm toward
+  # the fingers; on the canonical (MANO) thumb that motion is a negative rotation about y, not z (checked by
+  # tests/common/test_description.py: each slot moves the tip within 60 degrees of the joint's own motion).
   - {name: index_0, lower: -0.35, upper: 0.35, slots: [{slot: index.mcp.y, sign: 1}]}
   - {name: index_1, lower: 0.0, upper: 1.57, slots: [{slot: index.mcp.z, sign: 1}]}
   - {name: index_2, lower: 0.0, upper: 1.57, slots: [{slot: index.pip.z, sign: 1}, {slot: index.dip.z, sign: 1}]}
@@ -31,8 +34,8 @@ joints:
   - {name: ring_2, lower: 0.0, upper: 1.57, slots: [{slot: ring.pip.z, sign: 1}, {slot: ring.dip.z, sign: 1}]}
   - {name: thumb_0, lower: -0.35, upper: 0.35, slots: [{slot: thumb.cmc.y, sign: 1}]}
   - {name: thumb_1, lower: 0.0, upper: 1.57, slots: [{slot: thumb.cmc.z, sign: 1}]}
-  - {name: thumb_2, lower: 0.0, upper: 1.57, slots: [{slot: thumb.mcp.z, sign: 1}]}
-  - {name: thumb_3, lower: 0.0, upper: 1.57, slots: [{slot: thumb.ip.z, sign: 1}]}
+  - {name: thumb_2, lower: 0.0, upper: 1.57, slots: [{slot: thumb.mcp.y, sign: -1}]}
+  - {name: thumb_3, lower: 0.0, upper: 1.57, slots: [{slot: thumb.ip.y, sign: -1}]}
 kinematics:
   # The kinematic tree of the right hand (advdex_common.description; docs/kinematics.md), the one source from
   # which its URDF and MuJoCo model are generated. Frames, origins and axes are those of the public URDF
@@ -68,7 +71,7 @@ kinematics:
     - {name: thumb_link_3, mass: 0.02, geoms: [{type: capsule, radius: 0.0095, fromto: [0, 0, 0, 0.012, 0, 0]}]}
     - {name: thumb_tip}
   joints:
-    # <finger>_tip: fixed frames at the fingertip pads, 0.012 m past joint_3 (the pads sit 0.010-0.015 m past it).
+    # <finger>_tip_joint: fixed frames at the fingertip pads, 0.012 m past joint_3 (the pads sit 0.010-0.015 m past it).
     - {name: index_0, parent: palm, child: index_link_0, xyz: [0.13528, -0.0315, 0.00175], rpy: [pi, 0, pi]}
     - {name: index_1, parent: index_link_0, child: index_link_1, rpy: [-pi/2, 0, pi]}
     - {name: index_2, parent: index_link_1, child: index_link_2, xyz: [0.040, 0, 0]}

@@ -1,0 +1,234 @@
+"""Forward kinematics of the canonical hand: a JAAS hand (54 numbers) -> its 21 keypoints, in metres.
+
+The canonical hand is the MANO mean-shape template (advdex_common.skeleton), the left hand its mirror image. The
+chain is exactly MANO's linear-blend-skinning joint chain, with no per-joint rest rotations: with template joints
+J, wrist position t and rotation R,
+
+    G_wrist = R,  G_j = G_parent(j) @ R_j,  p_wrist = t,  p_j = p_parent + G_parent @ (J_j - J_parent),
+
+R_j being joint j's intrinsic-XYZ Euler rotation; a fingertip is carried by its finger's last joint. The left
+JAAS slots hold the left hand's own parameters (MANO left-hand data as given), so the same formula applies with
+the mirrored template. See docs/kinematics.md.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import re
+
+import numpy as np
+import torch
+
+from advdex_common import jaas
+from advdex_common.description import Geom, Joint, KinematicTree, Link
+from advdex_common.errors import InputError
+from advdex_common.rotations import r6d_to_matrix
+from advdex_common.skeleton import check_side, mano_template
+
+KEYPOINT_NAMES: tuple[str, ...] = mano_template().keypoint_names
+KEYPOINT_FINGER: tuple[str, ...] = tuple(re.match(r"[a-z]+", name).group() for name in KEYPOINT_NAMES)
+_DEPTHS = 3  # joints per finger
+
+
+def _finger_points(finger: str) -> tuple[str, ...]:
+    """Template points carried along one finger: its three joints' positions, then its tip."""
+    return (f"{finger}1", f"{finger}2", f"{finger}3", f"{finger}_tip")
+
+
+@functools.cache
+def _chain(side: str) -> tuple[np.ndarray, np.ndarray]:
+    """Per-finger offsets in JAAS finger order: each finger's first joint from the wrist (5, 3), and each next
+    point from the joint that carries it (5, 3 depths, 3)."""
+    template = mano_template()
+    names = template.joint_names16 + template.tip_names
+    points = dict(zip(names, np.concatenate([template.joints(side), template.tip_points(side)]), strict=True))
+    chains = np.array([[points[name] for name in _finger_points(finger)] for finger in jaas.FINGERS])
+    base = chains[:, 0] - points["wrist"]
+    steps = np.diff(chains, axis=1)
+    for array in (base, steps):
+        array.flags.writeable = False
+    return base, steps
+
+
+def _check_shape(x, size: int, what: str) -> None:
+    if x.ndim == 0 or x.shape[-1] != size:
+        raise InputError(f"{what} must have shape [..., {size}], got {tuple(x.shape)}")
+
+
+def _float_tensor(x) -> tuple[torch.Tensor, np.dtype | None]:
+    """A tensor to compute with, and the numpy dtype to return (None for a tensor input)."""
+    if isinstance(x, torch.Tensor):
+        return x, None
+    x = np.asarray(x)
+    out_dtype = x.dtype if np.issubdtype(x.dtype, np.floating) else np.dtype(np.float64)
+    return torch.from_numpy(x.astype(np.float64)), out_dtype
+
+
+# The FK below keeps each rotation as its 3 column tensors, each (3 rows, fingers, N), and turns them one axis
+# at a time, so that every step is a few elementwise products over long contiguous rows of the batch: several
+# times faster on a CPU than building every joint's 3x3 matrix and multiplying batches of them.
+
+
+def _turn(columns: list[torch.Tensor], axis: int, cos: torch.Tensor, sin: torch.Tensor) -> None:
+    """columns <- columns @ R_axis(angle) in place of the list (rotation about the frame's own axis)."""
+    i, j = (axis + 1) % 3, (axis + 2) % 3
+    ci, cj = columns[i], columns[j]
+    columns[i] = (ci * cos).addcmul_(cj, sin)
+    columns[j] = (cj * cos).addcmul_(ci, sin, value=-1)
+
+
+def _carry(position: torch.Tensor, columns: list[torch.Tensor], offset: torch.Tensor) -> torch.Tensor:
+    """position + (columns as a matrix) @ offset, offset as (3 components, fingers, 1)."""
+    moved = torch.addcmul(position, columns[0], offset[0])
+    return moved.addcmul_(columns[1], offset[1]).addcmul_(columns[2], offset[2])
+
+
+def hand_keypoints(hand, side: str = "right"):
+    """JAAS hand [..., 54] -> keypoints [..., 21, 3] (metres, KEYPOINT_NAMES order) of the given side.
+
+    Torch in (any leading shape, float dtype, device; differentiable) -> torch out; numpy in -> numpy out
+    (computed in float64, returned in the input's float dtype). Each joint's intrinsic XYZ rotation is applied
+    as its three axis rotations in turn, x then y then z, as in the URDF."""
+    check_side(side)
+    x, out_dtype = _float_tensor(hand)
+    _check_shape(x, jaas.HAND_DIM, "JAAS hand")
+    leading = x.shape[:-1]
+    x = x.reshape(-1, jaas.HAND_DIM)
+    rows = x.T.contiguous()  # (54, N): one transpose, then every slot is a contiguous row
+    base, steps = _chain(side)
+    base = torch.tensor(base.T[..., None], dtype=x.dtype, device=x.device)  # (3 components, fingers, 1)
+    steps = torch.tensor(steps.transpose(1, 2, 0)[..., None], dtype=x.dtype, device=x.device)  # per depth
+    wrist = r6d_to_matrix(x[:, jaas.WRIST_R6D])
+    columns = list(wrist.permute(2, 1, 0).contiguous()[:, :, None, :])  # column j: (3 rows, 1, N)
+    angles = rows[jaas.FINGER_JOINTS].reshape(len(jaas.FINGERS), _DEPTHS, 3, len(x))
+    cos, sin = angles.cos(), angles.sin()
+    wrist_t = rows[jaas.WRIST_T]
+    by_component = x.new_empty(3, len(KEYPOINT_NAMES), len(x))  # the keypoints, transposed
+    by_component[:, 0] = wrist_t
+    along_fingers = by_component[:, 1:].unflatten(1, (len(jaas.FINGERS), _DEPTHS + 1))  # (3, fingers, 4, N)
+    position = _carry(wrist_t[:, None, :], columns, base)  # each finger's first joint, (3, fingers, N)
+    along_fingers[:, :, 0] = position
+    for depth in range(_DEPTHS):
+        for axis in range(3):
+            _turn(columns, axis, cos[:, depth, axis], sin[:, depth, axis])
+        position = _carry(position, columns, steps[depth])
+        along_fingers[:, :, depth + 1] = position
+    keypoints = by_component.permute(2, 1, 0).reshape(*leading, len(KEYPOINT_NAMES), 3)
+    return keypoints if out_dtype is None else keypoints.numpy().astype(out_dtype)
+
+
+def jaas_keypoints(vector):
+    """JAAS vector [..., 108] -> keypoints [..., 2, 21, 3] of [right, left] (torch or numpy, as hand_keypoints)."""
+    vector = vector if isinstance(vector, torch.Tensor) else np.asarray(vector)
+    _check_shape(vector, jaas.JAAS_DIM, "JAAS vector")
+    hands = [hand_keypoints(vector[..., jaas.hand_slice(side)], side) for side in jaas.HANDS]
+    return torch.stack(hands, -3) if isinstance(vector, torch.Tensor) else np.stack(hands, -3)
+
+
+def keypoint_mask(mask):
+    """JAAS mask [..., 108] -> keypoint validity [..., 2, 21] (bool, torch or numpy as given).
+
+    A keypoint is valid iff all 9 wrist slots of its hand are active and every finger joint on its chain (the
+    joints before it, from the wrist) is active, a joint counting as active when any of its 3 Euler slots is."""
+    if isinstance(mask, torch.Tensor):
+        xp, mask = torch, mask.bool()
+    else:
+        xp, mask = np, np.asarray(mask, bool)
+    _check_shape(mask, jaas.JAAS_DIM, "JAAS mask")
+    hands = mask.reshape(*mask.shape[:-1], len(jaas.HANDS), jaas.HAND_DIM)
+    wrist = hands[..., jaas.WRIST].all(-1)
+    joint = hands[..., jaas.FINGER_JOINTS].reshape(*hands.shape[:-1], len(jaas.FINGERS), _DEPTHS, 3).any(-1)
+    reached = [xp.ones_like(joint[..., 0])]
+    for depth in range(_DEPTHS):
+        reached.append(reached[-1] & joint[..., depth])
+    fingers = xp.stack(reached, -1) & wrist[..., None, None]  # (..., 2, 5 fingers, 4 points)
+    return xp.concatenate([wrist[..., None], fingers.reshape(*fingers.shape[:-2], -1)], -1)
+
+
+_MIRROR_POINT = np.array([-1.0, 1.0, 1.0])
+# Conjugating by M = diag(-1, 1, 1): t -> M t; R -> M R M flips R10, R20, R01 (and R02); Euler (a, b, c) ->
+# (a, -b, -c).
+_MIRROR_HAND = np.concatenate([_MIRROR_POINT, [1, -1, -1, -1, 1, 1], np.tile([1.0, -1.0, -1.0], len(jaas.JOINTS))])
+
+
+def _signed(x, signs: np.ndarray):
+    if isinstance(x, torch.Tensor):
+        return x * torch.as_tensor(signs, dtype=x.dtype, device=x.device)
+    x = np.asarray(x)
+    return (x * signs).astype(x.dtype if np.issubdtype(x.dtype, np.floating) else np.float64)
+
+
+def mirror_hand(hand):
+    """A JAAS hand [..., 54] of one side -> the mirror-image hand of the other side (torch or numpy).
+
+    Mirroring is x -> -x (M = diag(-1, 1, 1)): wrist t -> M t, R -> M R M, each joint's Euler (a, b, c) ->
+    (a, -b, -c); so ``hand_keypoints(mirror_hand(h), "left") == mirror_points(hand_keypoints(h, "right"))``."""
+    _check_shape(hand, jaas.HAND_DIM, "JAAS hand")
+    return _signed(hand, _MIRROR_HAND)
+
+
+def mirror_points(points):
+    """Points [..., 3] mirrored x -> -x (torch or numpy)."""
+    _check_shape(points, 3, "points")
+    return _signed(points, _MIRROR_POINT)
+
+
+# --- the canonical hand as a kinematic tree (URDF for pytorch-kinematics, later MuJoCo) ---------------------
+
+_PALM_MASS = 0.3  # kg; with the phalanges about 0.4 kg, a typical adult hand
+_PHALANX_MASS = {"thumb": (0.02, 0.012, 0.007)}  # kg per joint link, proximal to distal
+_FINGER_PHALANX_MASS = (0.012, 0.007, 0.005)
+_PHALANX_RADIUS = {"thumb": (0.011, 0.0095, 0.0085)}  # m
+_FINGER_PHALANX_RADIUS = (0.0095, 0.0085, 0.0075)
+_PALM_THICKNESS = 0.025  # m
+
+
+def _palm(side: str) -> Geom:
+    """A box from the wrist joint to the four knuckles, axis-aligned with the canonical frame."""
+    base, _ = _chain(side)
+    knuckles = base[1:]  # index, middle, ring, pinky
+    low, high = np.minimum(knuckles.min(0), 0.0), np.maximum(knuckles.max(0), 0.0)
+    centre = (low + high) / 2
+    size = high - low + np.array([0.0, 0.0, 2 * _FINGER_PHALANX_RADIUS[0]])
+    size[1] = _PALM_THICKNESS
+    return Geom("box", tuple(map(float, size)), tuple(map(float, centre)))
+
+
+@functools.cache
+def canonical_hand_description(side: str = "right") -> KinematicTree:
+    """The canonical hand as a kinematic tree rooted at the wrist frame (J0, canonical axes; the floating wrist is
+    handled outside). Each 3-DoF JAAS joint is three revolute joints about x, y, z in that order (= intrinsic
+    XYZ), named like ``index_mcp_x``; the link after the z joint is named after the keypoint it carries (e.g.
+    ``index1`` for ``index.mcp``), the tips are fixed links (``index_tip``)."""
+    check_side(side)
+    base, steps = _chain(side)
+    links = [Link("wrist", _PALM_MASS, (_palm(side),))]
+    joints = []
+    for f, finger in enumerate(jaas.FINGERS):
+        parent, offset = "wrist", base[f]
+        masses = _PHALANX_MASS.get(finger, _FINGER_PHALANX_MASS)
+        radii = _PHALANX_RADIUS.get(finger, _FINGER_PHALANX_RADIUS)
+        point_names = _finger_points(finger)
+        for depth, joint_name in enumerate(jaas.JOINTS[f * _DEPTHS : (f + 1) * _DEPTHS]):
+            prefix = joint_name.replace(".", "_")
+            children = [f"{prefix}_x_link", f"{prefix}_y_link", point_names[depth]]
+            for axis, child in zip("xyz", children, strict=True):
+                unit = tuple(float(a == axis) for a in "xyz")
+                xyz = tuple(map(float, offset)) if axis == "x" else (0.0, 0.0, 0.0)
+                joints.append(
+                    Joint(f"{prefix}_{axis}", parent, child, xyz=xyz, axis=unit, lower=-math.pi, upper=math.pi)
+                )
+                parent = child
+            phalanx = Geom.segment("capsule", radii[depth], (0.0, 0.0, 0.0), steps[f, depth])
+            links += [Link(children[0]), Link(children[1]), Link(children[2], masses[depth], (phalanx,))]
+            offset = steps[f, depth]
+        tip = point_names[-1]
+        links.append(Link(tip))
+        joints.append(Joint(f"{tip}_joint", parent, tip, type="fixed", xyz=tuple(map(float, offset))))
+    return KinematicTree(f"canonical_hand_{side}", tuple(links), tuple(joints))
+
+
+def canonical_hand_urdf(side: str = "right") -> str:
+    """The canonical hand of one side as a URDF string (see canonical_hand_description)."""
+    return canonical_hand_description(side).to_urdf()
