@@ -1,2 +1,122 @@
+"""The ``jaas-map`` command: convert trajectories into JAAS stores, and inspect, validate and merge stores."""
+
+from __future__ import annotations
+
+import json
+import sys
+from enum import StrEnum
+from typing import Annotated
+
+import typer
+from advdex_common.store import merge_stores, open_store
+
+from advdex_common.cli import emit, paths_from_args_or_stdin, run_cli, stderr
+from advdex_common.errors import InputError
+from jaas_map.convert import ConvertOptions, convert
+from jaas_map.examples import FORMATS, write_examples
+from jaas_map.inspect_store import coverage_table, overview_table, stats_table, summarize
+
+COMMANDS = ("convert", "inspect", "validate", "merge", "example")
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    help="Convert MANO, DexH13, gripper and other trajectories into masked JAAS Zarr stores. "
+    "`jaas-map --from mano in.npz` is short for `jaas-map convert --from mano in.npz`.",
+)
+
+
+class Frame(StrEnum):
+    world = "world"
+    camera = "camera"
+
+
+class PoseSpace(StrEnum):
+    flat = "flat"
+    mean = "mean"
+
+
+@app.command("convert")
+def convert_command(
+    inputs: Annotated[list[str] | None, typer.Argument(help="files, directories or globs; stdin when omitted")] = None,
+    source: Annotated[str, typer.Option("--from", help="mano | dexh13 | gripper | hand:FILE.yaml | lerobot")] = ...,
+    out: Annotated[str | None, typer.Option(help="store path or URL (default: <stem>.jaas.zarr beside input)")] = None,
+    domain: Annotated[str | None, typer.Option(help="domain label, e.g. human_glove, human_video, dexh13")] = None,
+    task: Annotated[str | None, typer.Option(help="task name (overrides the files' own)")] = None,
+    instruction: Annotated[str | None, typer.Option(help="language instruction (overrides the files' own)")] = None,
+    fps: Annotated[float | None, typer.Option(help="frames per second (overrides the files' own)")] = None,
+    frame: Annotated[Frame, typer.Option(help="reference frame of positions")] = Frame.world,
+    mapping: Annotated[str | None, typer.Option(help="LeRobot mapping file (with --from lerobot)")] = None,
+    mano_pose: Annotated[
+        PoseSpace, typer.Option(help="MANO hand_pose relative to the flat hand or mean")
+    ] = PoseSpace.flat,
+    overwrite: Annotated[bool, typer.Option(help="replace an existing store at --out")] = False,
+    quiet: Annotated[bool, typer.Option(help="no progress on stderr")] = False,
+) -> None:
+    """Convert trajectories into one JAAS store and print its path."""
+    if fps is not None and not fps > 0:
+        raise InputError(f"--fps must be positive, got {fps}")
+    options = ConvertOptions(source=source, domain=domain, task=task, instruction=instruction, fps=fps,
+                             frame=frame.value, mapping=mapping, mano_pose=mano_pose.value, overwrite=overwrite,
+                             quiet=quiet)  # fmt: skip
+    emit(convert(paths_from_args_or_stdin(inputs), out, options))
+
+
+@app.command("inspect")
+def inspect_command(
+    store: Annotated[str | None, typer.Argument(help="store path or URL; stdin when omitted")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="print the summary as JSON on stdout")] = False,
+    stats: Annotated[bool, typer.Option(help="also print per-slot statistics")] = False,
+) -> None:
+    """Summarise a store: episodes, frames, domains, tasks, mask coverage, stats, streams."""
+    for url in paths_from_args_or_stdin([store] if store else None):
+        summary = summarize(open_store(url))
+        if as_json:
+            print(json.dumps(summary))
+            continue
+        stderr.print(overview_table(summary))
+        stderr.print(coverage_table(summary))
+        if stats:
+            stderr.print(stats_table(summary))
+        emit(url)
+
+
+@app.command("validate")
+def validate_command(store: Annotated[str | None, typer.Argument(help="store path or URL")] = None) -> None:
+    """Check a store against the format; exit 0 and print its path, or exit 2 saying what is wrong."""
+    for url in paths_from_args_or_stdin([store] if store else None):
+        open_store(url)
+        emit(url)
+
+
+@app.command("merge")
+def merge_command(
+    stores: Annotated[list[str] | None, typer.Argument(help="stores to concatenate; stdin when omitted")] = None,
+    out: Annotated[str, typer.Option(help="the merged store")] = ...,
+    overwrite: Annotated[bool, typer.Option(help="replace an existing store at --out")] = False,
+) -> None:
+    """Concatenate stores of the same JAAS version into one (statistics recomputed)."""
+    urls = paths_from_args_or_stdin(stores)
+    emit(merge_stores(urls, out, overwrite=overwrite, provenance={"tool": "jaas-map merge", "inputs": urls}))
+
+
+@app.command("example")
+def example_command(
+    fmt: Annotated[str, typer.Argument(help="mano | dexh13 | gripper")],
+    out_dir: Annotated[str, typer.Option("--out", help="directory for the .npz files")] = "examples",
+    n: Annotated[int, typer.Option("-n", help="number of episodes")] = 2,
+    frames: Annotated[int, typer.Option(help="frames per episode")] = 40,
+) -> None:
+    """Write small synthetic example episodes in a native input format and print their paths."""
+    if fmt not in FORMATS:
+        raise InputError(f"unknown example format {fmt!r}; expected one of {', '.join(FORMATS)}")
+    if n < 1 or frames < 1:
+        raise InputError(f"-n and --frames must be positive, got {n} and {frames}")
+    for path in write_examples(fmt, out_dir, n=n, frames=frames):
+        emit(path)
+
+
 def main() -> None:
-    pass
+    args = sys.argv[1:]
+    if args and args[0] not in COMMANDS and args[0] not in ("--help", "-h"):
+        sys.argv.insert(1, "convert")
+    run_cli(app)

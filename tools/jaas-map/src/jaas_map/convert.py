@@ -1,0 +1,149 @@
+"""Inputs -> source episodes -> JAAS episodes -> one store."""
+
+from __future__ import annotations
+
+import glob
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from advdex_common.store import Episode, StoreWriter
+
+from advdex_common.cli import note, progress
+from advdex_common.embodiments import MappedHand, get_embodiment
+from advdex_common.errors import InputError
+from jaas_map import __version__
+from jaas_map.readers.lerobot import is_lerobot_dir, read_lerobot
+from jaas_map.readers.mano import read_mano
+from jaas_map.readers.native import read_native
+from jaas_map.readers.source import SourceEpisode
+
+DEFAULT_DOMAIN = {"mano": "human", "dexh13": "dexh13", "gripper": "gripper"}
+
+
+@dataclass(frozen=True)
+class ConvertOptions:
+    source: str  # mano | dexh13 | gripper | hand:FILE | lerobot
+    domain: str | None = None
+    task: str | None = None
+    instruction: str | None = None
+    fps: float | None = None
+    frame: str = "world"
+    mapping: str | None = None  # LeRobot mapping file
+    mano_pose: str = "flat"  # flat | mean
+    overwrite: bool = False
+    quiet: bool = False
+
+
+def expand_inputs(inputs: list[str], source: str) -> list[str]:
+    """Files, directories (their ``*.npz``; a LeRobot data set stays one input) and glob patterns, in order."""
+    out: list[str] = []
+    for item in inputs:
+        path = Path(item)
+        if any(c in item for c in "*?["):
+            matches = sorted(glob.glob(item, recursive=True))
+            if not matches:
+                raise InputError(f"{item}: the pattern matches no file")
+            out += matches
+        elif path.is_dir() and not (source == "lerobot" and is_lerobot_dir(path)):
+            found = sorted(str(p) for p in path.glob("*.npz"))
+            if not found:
+                raise InputError(f"{item}: the directory holds no .npz file")
+            out += found
+        elif path.exists():
+            out.append(item)
+        else:
+            raise InputError(f"{item}: no such file or directory")
+    if not out:
+        raise InputError("no input given")
+    return out
+
+
+def default_out(first_input: str) -> str:
+    """``<stem>.jaas.zarr`` beside the first input."""
+    path = Path(first_input.split("#")[0])
+    return str(path.with_name(f"{path.stem if path.is_file() else path.name}.jaas.zarr"))
+
+
+def read_sources(paths: list[str], options: ConvertOptions):
+    """Yield the source episodes of every input."""
+    if options.source == "lerobot":
+        if not options.mapping:
+            raise InputError("--from lerobot needs --mapping FILE naming which columns are which native joints")
+        for path in paths:
+            if not is_lerobot_dir(Path(path)):
+                raise InputError(f"{path}: not a LeRobot data set directory (no meta/info.json)")
+            yield from read_lerobot(path, options.mapping)
+        return
+    embodiment = get_embodiment(options.source)
+    for path in paths:
+        if not path.endswith(".npz"):
+            raise InputError(f"{path}: expected a .npz file for --from {options.source}")
+        if isinstance(embodiment, MappedHand):
+            yield read_native(path, embodiment)
+        else:
+            yield read_mano(path, pose_space=options.mano_pose)
+
+
+def to_episode(source: SourceEpisode, options: ConvertOptions, n_points: int | None) -> Episode:
+    jaas, mask = source.embodiment.to_jaas(source.native, source.hands)
+    task = options.task or source.task or "default"
+    points = source.object_points
+    if points is not None and n_points is not None and len(points) != n_points:
+        rng = np.random.default_rng(0)
+        points = points[np.sort(rng.choice(len(points), n_points, replace=len(points) < n_points))]
+    return Episode(
+        jaas=jaas,
+        jaas_mask=np.broadcast_to(mask, jaas.shape).copy(),
+        native=source.native.astype(np.float32),
+        domain=options.domain or DEFAULT_DOMAIN.get(source.embodiment.name, source.embodiment.name),
+        task=task,
+        instruction=options.instruction or source.instruction or task.replace("_", " "),
+        image=source.image,
+        tactile=source.tactile,
+        object_points=points,
+        object_pose=source.object_pose,
+    )
+
+
+def convert(inputs: list[str], out: str | None, options: ConvertOptions) -> str:
+    """Convert every input into one store at ``out`` (default beside the first input); returns its path."""
+    paths = expand_inputs(inputs, options.source)
+    out = out or default_out(paths[0])
+    sources = read_sources(paths, options)
+    first = next(sources, None)
+    if first is None:
+        raise InputError("the inputs hold no episode")
+    fps = options.fps or first.fps
+    if fps is None:
+        raise InputError(f"{first.path}: no 'fps' in the input; pass --fps N (frames per second)")
+    n_points = None if first.object_points is None else len(first.object_points)
+    provenance = {"tool": "jaas-map", "version": __version__, "inputs": paths, "from": options.source,
+                  "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")}  # fmt: skip
+    resampled = 0
+    with StoreWriter(out, embodiment=first.embodiment.name, fps=fps, frame=options.frame,
+                     provenance=provenance, overwrite=options.overwrite) as writer:  # fmt: skip
+        for source in _with_progress(first, sources, paths, options):
+            if options.fps is None and source.fps is not None and source.fps != fps:
+                raise InputError(f"{source.path}: fps {source.fps} differs from {fps} of {first.path}; pass --fps")
+            if source.embodiment.name != first.embodiment.name:
+                raise InputError(
+                    f"{source.path}: embodiment {source.embodiment.name} differs from {first.embodiment.name}"
+                )
+            resampled += source.object_points is not None and len(source.object_points) != n_points
+            writer.add(to_episode(source, options, n_points))
+    if resampled:
+        note(f"jaas-map: resampled the object points of {resampled} episodes to {n_points} points", quiet=options.quiet)
+    return out
+
+
+def _with_progress(first: SourceEpisode, rest, paths: list[str], options: ConvertOptions):
+    """The episodes, with a progress bar over the input files (one episode per file)."""
+    yield first
+    if options.source == "lerobot":
+        yield from rest
+        return
+    remaining = iter(rest)
+    for _ in progress(paths[1:], "jaas-map", quiet=options.quiet):
+        yield next(remaining)

@@ -1,0 +1,26 @@
+"""What every reader produces: native trajectories plus the optional streams a JAAS store keeps."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from advdex_common.embodiments import Embodiment
+
+
+@dataclass
+class SourceEpisode:
+    """One episode in its embodiment's native layout, before mapping to JAAS."""
+
+    path: str
+    embodiment: Embodiment
+    native: np.ndarray  # (T, 2D) [right native, left native]; an absent hand is zeros
+    hands: tuple[str, ...]  # the hands present
+    instruction: str | None = None
+    task: str | None = None
+    fps: float | None = None
+    image: np.ndarray | None = None  # (T, H, W, 3) uint8
+    tactile: np.ndarray | None = None  # (T, K)
+    object_points: np.ndarray | None = None  # (P, 3) metres
+    object_pose: np.ndarray | None = None  # (T, 7) position + quaternion w-first
