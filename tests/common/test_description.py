@@ -184,8 +184,6 @@ def test_positive_abduction_swings_toward_the_thumb_side_on_both_hands(finger):
     assert dexh13_velocity[2] > 0.05
 
 
-
-
 @pytest.mark.parametrize("joint", [j["name"] for j in SPEC["joints"]])
 def test_each_mapped_slot_moves_the_tip_like_the_joint(joint):
     """At rest, the joint and its first slot (signed) move the fingertip in similar canonical directions."""

@@ -4,10 +4,10 @@ import json
 
 import numpy as np
 import pytest
+from tests.jaas_map.conftest import run
 
 from advdex_common import jaas
 from advdex_common.store import open_store
-from tests.jaas_map.conftest import run
 
 
 @pytest.mark.parametrize("fmt", ["mano", "dexh13", "gripper"])

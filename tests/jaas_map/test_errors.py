@@ -7,7 +7,6 @@ import time
 
 import numpy as np
 import pytest
-
 from tests.jaas_map.conftest import run
 
 

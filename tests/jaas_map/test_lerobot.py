@@ -6,10 +6,10 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 from scipy.spatial.transform import Rotation
+from tests.jaas_map.conftest import run
 
 from advdex_common.embodiments import get_embodiment
 from advdex_common.store import open_store
-from tests.jaas_map.conftest import run
 
 MAPPING = """
 embodiment: gripper

@@ -3,7 +3,7 @@
 
 Conventions (URDF's): a joint's ``xyz``/``rpy`` place the child link's frame in the parent link's frame, ``rpy``
 being fixed-axis roll-pitch-yaw, R = Rz(yaw) @ Ry(pitch) @ Rx(roll); revolute joints turn about ``axis`` in the
-child frame. Geom sizes: box = full extents (x, y, z); capsule and cylinder = (radius, length), the length of
+child frame, prismatic joints slide along it. Geom sizes: box = full extents (x, y, z); capsule and cylinder = (radius, length), the length of
 the axis segment (between the cap centres for a capsule), axis = the geom's local z; sphere = (radius,). Masses in
 kg; inertia is derived from the collision geoms (solids of uniform density).
 
@@ -28,7 +28,7 @@ from advdex_common.errors import InputError
 
 GEOM_SIZES = {"box": 3, "capsule": 2, "cylinder": 2, "sphere": 1}  # how many numbers each size has
 GEOM_TYPES = tuple(GEOM_SIZES)
-JOINT_TYPES = ("revolute", "fixed")
+JOINT_TYPES = ("revolute", "prismatic", "fixed")
 Vec3 = tuple[float, float, float]
 
 
@@ -131,8 +131,9 @@ class Coupling:
 
 @dataclass(frozen=True)
 class Joint:
-    """A joint from ``parent`` to ``child``; dynamics in SI units (effort N m, velocity rad/s, damping N m s/rad,
-    friction N m, armature kg m^2)."""
+    """A joint from ``parent`` to ``child``; dynamics in SI units (revolute: limits rad, effort N m, velocity rad/s,
+    damping N m s/rad, friction N m, armature kg m^2; prismatic: limits m, effort N, velocity m/s, damping
+    N s/m, friction N, armature kg)."""
 
     name: str
     parent: str
@@ -173,8 +174,8 @@ class KinematicTree:
 
     @property
     def actuated_joints(self) -> tuple[Joint, ...]:
-        """Revolute joints that are not coupled to another, in the order of ``joints``."""
-        return tuple(j for j in self.joints if j.type == "revolute" and j.coupling is None)
+        """Revolute and prismatic joints that are not coupled to another, in the order of ``joints``."""
+        return tuple(j for j in self.joints if j.type != "fixed" and j.coupling is None)
 
     def joint(self, name: str) -> Joint:
         for joint in self.joints:
@@ -386,8 +387,8 @@ def _joint_from_yaml(entry, defaults: dict, limits: dict, where: str) -> Joint:
             raise InputError(f"{where}: an actuated joint takes its limits from the 'joints' list; remove them here")
         own_limits = limits[name]
     kind = entry.get("type", "revolute")
-    if kind == "revolute" and set(own_limits) != {"lower", "upper"}:
-        raise InputError(f"{where}: a revolute joint needs 'lower' and 'upper' (or an entry in the 'joints' list)")
+    if kind != "fixed" and set(own_limits) != {"lower", "upper"}:
+        raise InputError(f"{where}: a {kind} joint needs 'lower' and 'upper' (or an entry in the 'joints' list)")
     return Joint(name, str(entry["parent"]), str(entry["child"]), kind, **values, **own_limits)
 
 

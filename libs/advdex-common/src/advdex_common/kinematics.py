@@ -14,7 +14,6 @@ the mirrored template. See docs/kinematics.md.
 from __future__ import annotations
 
 import functools
-import math
 import re
 
 import numpy as np
@@ -182,6 +181,31 @@ _FINGER_PHALANX_MASS = (0.012, 0.007, 0.005)
 _PHALANX_RADIUS = {"thumb": (0.011, 0.0095, 0.0085)}  # m
 _FINGER_PHALANX_RADIUS = (0.0095, 0.0085, 0.0075)
 _PALM_THICKNESS = 0.025  # m
+_JOINT_DYNAMICS = {"effort": 1.0, "velocity": 6.0, "damping": 0.02, "armature": 0.0005}  # assumed, SI units
+
+# Anatomical ranges (radians) of the right hand's joints about the canonical axes: per joint, (lower, upper) of x
+# (twist), y (abduction, + toward the thumb side) and z (flexion, + toward the palm). Index to pinky flex about z;
+# the thumb lies in the palm plane (x-z) pointing about 45 degrees between -X and +Z, so its flexion mixes x and z
+# and its sweep across the palm toward the fingers is a negative y rotation: its ranges are wider. They cover the
+# poses the shipped robot mappings produce (e.g. DexH13's thumb sweep to thumb.mcp.y = -1.57). A left hand's
+# ranges are mirrored: x as is, y and z negated (Euler (a, b, c) -> (a, -b, -c)).
+JOINT_RANGES: dict[str, tuple[tuple[float, float], ...]] = {
+    "thumb.cmc": ((-1.0, 1.0), (-0.8, 0.8), (-0.6, 1.6)),
+    "thumb.mcp": ((-0.6, 0.6), (-1.6, 0.6), (-0.4, 1.2)),
+    "thumb.ip": ((-0.4, 0.4), (-1.6, 0.4), (-0.4, 1.2)),
+    **{
+        f"{finger}.{joint}": ranges
+        for finger in jaas.FINGERS[1:]
+        for joint, ranges in (
+            ("mcp", ((-0.2, 0.2), (-0.4, 0.4), (-0.3, 1.6))),
+            ("pip", ((-0.2, 0.2), (-0.2, 0.2), (-0.1, 1.8))),
+            ("dip", ((-0.2, 0.2), (-0.2, 0.2), (-0.2, 1.6))),
+        )
+    },
+}
+# Link pairs (not parent and child) whose geoms overlap in the flat pose: the palm box reaches the middle
+# finger's knuckle, past the shorter pinky's, so the pinky's middle phalanx starts inside it.
+_OVERLAPPING = (("wrist", "pinky2"),)
 
 
 def _palm(side: str) -> Geom:
@@ -199,8 +223,8 @@ def _palm(side: str) -> Geom:
 def canonical_hand_description(side: str = "right") -> KinematicTree:
     """The canonical hand as a kinematic tree rooted at the wrist frame (J0, canonical axes; the floating wrist is
     handled outside). Each 3-DoF JAAS joint is three revolute joints about x, y, z in that order (= intrinsic
-    XYZ), named like ``index_mcp_x``; the link after the z joint is named after the keypoint it carries (e.g.
-    ``index1`` for ``index.mcp``), the tips are fixed links (``index_tip``)."""
+    XYZ), named like ``index_mcp_x``, limited to JOINT_RANGES; the link after the z joint is named after the
+    keypoint it carries (e.g. ``index1`` for ``index.mcp``), the tips are fixed links (``index_tip``)."""
     check_side(side)
     base, steps = _chain(side)
     links = [Link("wrist", _PALM_MASS, (_palm(side),))]
@@ -216,9 +240,8 @@ def canonical_hand_description(side: str = "right") -> KinematicTree:
             for axis, child in zip("xyz", children, strict=True):
                 unit = tuple(float(a == axis) for a in "xyz")
                 xyz = tuple(map(float, offset)) if axis == "x" else (0.0, 0.0, 0.0)
-                joints.append(
-                    Joint(f"{prefix}_{axis}", parent, child, xyz=xyz, axis=unit, lower=-math.pi, upper=math.pi)
-                )
+                limits = dict(zip(("lower", "upper"), _joint_range(joint_name, "xyz".index(axis), side), strict=True))
+                joints.append(Joint(f"{prefix}_{axis}", parent, child, xyz=xyz, axis=unit, **limits, **_JOINT_DYNAMICS))
                 parent = child
             phalanx = Geom.segment("capsule", radii[depth], (0.0, 0.0, 0.0), steps[f, depth])
             links += [Link(children[0]), Link(children[1]), Link(children[2], masses[depth], (phalanx,))]
@@ -226,7 +249,13 @@ def canonical_hand_description(side: str = "right") -> KinematicTree:
         tip = point_names[-1]
         links.append(Link(tip))
         joints.append(Joint(f"{tip}_joint", parent, tip, type="fixed", xyz=tuple(map(float, offset))))
-    return KinematicTree(f"canonical_hand_{side}", tuple(links), tuple(joints))
+    return KinematicTree(f"canonical_hand_{side}", tuple(links), tuple(joints), exclude_contacts=_OVERLAPPING)
+
+
+def _joint_range(joint: str, axis: int, side: str) -> tuple[float, float]:
+    """JOINT_RANGES of one Euler axis of a JAAS joint, mirrored for the left hand."""
+    lower, upper = JOINT_RANGES[joint][axis]
+    return (-upper, -lower) if side == "left" and axis > 0 else (lower, upper)
 
 
 def canonical_hand_urdf(side: str = "right") -> str:

@@ -1,2 +1,76 @@
+"""``hand-metrics``: hand-trajectory metrics of prediction stores and keypoint files (docs/hand-metrics.md)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import typer
+from rich.console import Console
+
+from advdex_common.cli import emit, fail, note, paths_from_args_or_stdin, run_cli, stderr
+from advdex_common.errors import InputError
+from hand_metrics import evaluate
+from hand_metrics.report import check_new, default_report_path, rich_table, write_json, write_markdown, write_plot
+
+EXIT_INVALID = 3  # predictions with NaN / Inf, without --allow-invalid
+
+app = typer.Typer(add_completion=False, pretty_exceptions_enable=False)
+
+
+def _stem(source: str) -> str:
+    return default_report_path(source).name.removesuffix(".metrics.json")
+
+
+@app.command(help="d_h-o, MPJPE (abs / root-relative / PA), MWTE and PCK-AUC of predicted hand trajectories.")
+def hand_metrics(
+    inputs: list[str] | None = typer.Argument(
+        None, help="prediction stores (.zarr, .zarr.zip, URL) or keypoint files (.npz); stdin when omitted or -"
+    ),
+    keypoints: list[str] | None = typer.Option(None, "--keypoints", help="a keypoint file (.npz); repeatable"),
+    names: str | None = typer.Option(None, help="comma-separated row names, one per input (default: file stems)"),
+    json_out: bool = typer.Option(False, "--json", help="print the JSON summary on stdout instead of a path"),
+    bootstrap: int = typer.Option(1000, min=0, help="bootstrap resamples for the 95% CIs (0: none)"),
+    seed: int = typer.Option(0, help="seed of the bootstrap"),
+    markdown: Path | None = typer.Option(None, help="also write a Markdown table here"),
+    plot: Path | None = typer.Option(None, help="also write the per-step and PCK curves here (.png)"),
+    out: Path | None = typer.Option(None, help="the JSON report (default: <first input stem>.metrics.json beside it)"),
+    overwrite: bool = typer.Option(False, help="replace existing outputs"),
+    allow_invalid: bool = typer.Option(False, help="exit 0 even when predictions contain NaN or Inf"),
+    quiet: bool = typer.Option(False, help="no table or warnings on stderr"),
+) -> None:
+    sources = list(keypoints or [])
+    sources = (paths_from_args_or_stdin(inputs) if inputs or not sources else []) + sources
+    labels = [n.strip() for n in names.split(",")] if names else [_stem(s) for s in sources]
+    if len(labels) != len(sources):
+        raise InputError(f"--names gives {len(labels)} name(s) for {len(sources)} input(s)")
+    report = out if out is not None or json_out else default_report_path(sources[0])
+    for path in (report, markdown, plot):
+        check_new(path, overwrite)
+
+    summaries = [evaluate(s, bootstrap=bootstrap, seed=seed, name=n) for s, n in zip(sources, labels, strict=True)]
+    payload = summaries[0] if len(summaries) == 1 else summaries
+    if report is not None:
+        write_json(report, payload, overwrite)
+    if markdown is not None:
+        write_markdown(markdown, summaries, overwrite)
+    if plot is not None:
+        write_plot(plot, summaries, overwrite)
+    if not quiet:
+        console = stderr if stderr.is_terminal else Console(stderr=True, width=160)  # logs: no folded columns
+        console.print(rich_table(summaries))
+        for s in summaries:
+            for key, reason in s["null_reasons"].items():
+                note(f"warning: {s['name']}: {key} is null: {reason}")
+    if json_out:
+        print(json.dumps(payload), flush=True)
+    else:
+        emit(str(report))
+    n_invalid = sum(s["n_invalid"] for s in summaries)
+    if n_invalid and not allow_invalid:
+        fail(f"{n_invalid} prediction(s) contain NaN or Inf (counted in n_invalid; pass --allow-invalid to accept)")
+        raise typer.Exit(EXIT_INVALID)
+
+
 def main() -> None:
-    pass
+    run_cli(app)

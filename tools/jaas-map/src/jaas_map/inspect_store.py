@@ -5,10 +5,10 @@ from __future__ import annotations
 from collections import Counter
 
 import numpy as np
-from advdex_common.store import JaasStore
 from rich.table import Table
 
 from advdex_common import jaas
+from advdex_common.store import JaasStore
 
 
 def summarize(store: JaasStore) -> dict:
