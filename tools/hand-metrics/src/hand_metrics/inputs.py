@@ -1,0 +1,186 @@
+"""Inputs of the metrics: keypoint files and prediction stores, both turned into ``HandKeypoints``."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from advdex_common.errors import InputError
+from advdex_common.jaas import HANDS, hands_present
+from advdex_common.predictions import PredictionStore, open_predictions
+
+N_KEYPOINTS = 21
+MAX_RADIUS_M = 5.0  # farther than this from the origin: the input is in millimetres, not metres
+
+
+@dataclass(frozen=True)
+class HandKeypoints:
+    """Predicted and ground-truth keypoints in metres, the one form the metrics read.
+
+    ``pred``, ``gt``: (M, H, J, 21, 3) for M samples, H horizon steps and J hands (1 for a keypoint file,
+    2 for a prediction store: right then left); ``valid``: (M, H, J, 21), False where a keypoint is masked.
+    ``state`` / ``state_valid``: (M, J, 21, 3) / (M, J, 21), the hand the prediction started from.
+    ``excluded``: keypoint entries masked out before evaluation, by reason."""
+
+    pred: np.ndarray
+    gt: np.ndarray
+    valid: np.ndarray
+    object_points: np.ndarray | None = None
+    state: np.ndarray | None = None
+    state_valid: np.ndarray | None = None
+    sample_task: np.ndarray | None = None
+    sample_domain: np.ndarray | None = None
+    excluded: dict[str, int] = field(default_factory=dict)
+    source: str = "arrays"
+
+    def __post_init__(self):
+        m, h, j = self.pred.shape[:3]
+        if m == 0 or h == 0:
+            raise InputError(f"{self.source}: no samples to evaluate (pred has shape {self.pred.shape})")
+        if (self.state is None) != (self.state_valid is None):
+            raise InputError(f"{self.source}: state and state_valid go together")
+        for name, got, expected in (
+            ("valid", self.valid, (m, h, j, N_KEYPOINTS)),
+            ("state", self.state, (m, j, N_KEYPOINTS, 3)),
+            ("state_valid", self.state_valid, (m, j, N_KEYPOINTS)),
+            ("sample_task", self.sample_task, (m,)),
+            ("sample_domain", self.sample_domain, (m,)),
+        ):
+            if got is not None and got.shape != expected:
+                raise InputError(f"{self.source}: {name} must have shape {expected}, got {got.shape}")
+        valid_gt = np.isfinite(self.gt).all(-1) | ~self.valid
+        if not valid_gt.all():
+            raise InputError(
+                f"{self.source}: gt has {int((~valid_gt).sum())} non-finite valid keypoint(s); "
+                "mark them not valid (valid=False / masked) instead"
+            )
+        _check_metres(self.pred, f"{self.source}: pred", self.valid)
+        _check_metres(self.gt, f"{self.source}: gt", self.valid)
+        _check_metres(self.state, f"{self.source}: state", self.state_valid)
+        _check_metres(self.object_points, f"{self.source}: object_points")
+
+
+def _check_metres(points: np.ndarray | None, where: str, valid: np.ndarray | None = None) -> None:
+    """InputError when a finite (valid) point lies farther than MAX_RADIUS_M from the origin."""
+    if points is not None and valid is not None and not valid.all():
+        points = points[valid]
+    if points is None or points.size == 0 or np.fmax.reduce(np.abs(points), axis=None) <= MAX_RADIUS_M / np.sqrt(3):
+        return
+    radius = np.linalg.norm(points.astype(np.float64), axis=-1)
+    far = np.max(radius[np.isfinite(radius)], initial=0.0)
+    if far > MAX_RADIUS_M:
+        raise InputError(
+            f"{where} has points up to {far:.1f} m from the origin; expected metres "
+            f"(nothing farther than {MAX_RADIUS_M:g} m), got what looks like millimetres"
+        )
+
+
+def from_arrays(
+    pred,
+    gt,
+    valid=None,
+    object_points=None,
+    state_keypoints=None,
+    sample_task=None,
+    sample_domain=None,
+    source: str = "arrays",
+) -> HandKeypoints:
+    """Keypoints of one hand in the keypoint-file layout: ``pred``, ``gt`` (M, H, 21, 3) metres, ``valid``
+    (M, H, 21) bool, ``object_points`` (M, P, 3), ``state_keypoints`` (M, 21, 3)."""
+    pred, gt = np.asarray(pred, np.float64), np.asarray(gt, np.float64)
+    if pred.ndim != 4 or pred.shape[2:] != (N_KEYPOINTS, 3):
+        raise InputError(f"{source}: pred must have shape (M, H, {N_KEYPOINTS}, 3), got {pred.shape}")
+    if gt.shape != pred.shape:
+        dims = ("sample counts (M)", "horizons (H)", "keypoint counts", "coordinate counts")
+        what = next((d for d, a, b in zip(dims, pred.shape, gt.shape, strict=False) if a != b), "shapes")
+        what = what if gt.ndim == 4 else "shapes"
+        raise InputError(f"{source}: pred and gt {what} disagree: pred {pred.shape} vs gt {gt.shape}")
+    m, h = pred.shape[:2]
+    if valid is None:
+        valid = np.ones((m, h, N_KEYPOINTS), bool)
+    valid = np.asarray(valid)
+    if valid.shape != (m, h, N_KEYPOINTS) or valid.dtype != bool:
+        raise InputError(
+            f"{source}: valid must be bool of shape {(m, h, N_KEYPOINTS)}, got {valid.dtype} {valid.shape}"
+        )
+    if object_points is not None:
+        object_points = np.asarray(object_points)
+        if not np.issubdtype(object_points.dtype, np.floating):
+            object_points = object_points.astype(np.float64)
+        if object_points.ndim != 3 or object_points.shape[0] != m or object_points.shape[2] != 3:
+            raise InputError(f"{source}: object_points must have shape ({m}, P, 3), got {object_points.shape}")
+    state = state_valid = None
+    if state_keypoints is not None:
+        state = np.asarray(state_keypoints, np.float64)
+        if state.shape != (m, N_KEYPOINTS, 3):
+            raise InputError(f"{source}: state_keypoints must have shape {(m, N_KEYPOINTS, 3)}, got {state.shape}")
+        state = state[:, None]
+        state_valid = np.isfinite(state).all(-1) & valid[:, 0, None]
+    return HandKeypoints(
+        pred=pred[:, :, None],
+        gt=gt[:, :, None],
+        valid=valid[:, :, None],
+        object_points=object_points,
+        state=state,
+        state_valid=state_valid,
+        sample_task=None if sample_task is None else np.asarray(sample_task, str),
+        sample_domain=None if sample_domain is None else np.asarray(sample_domain, str),
+        excluded={"not_valid": int((~valid).sum())},
+        source=source,
+    )
+
+
+_KEYPOINT_FILE_KEYS = ("pred", "gt", "valid", "object_points", "state_keypoints", "sample_task", "sample_domain")
+
+
+def load_keypoint_file(path: str | os.PathLike) -> HandKeypoints:
+    """Read a keypoint file (.npz): ``pred``, ``gt`` and the optional arrays of ``from_arrays``."""
+    path = os.fspath(path)
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            arrays = {key: npz[key] for key in npz.files if key in _KEYPOINT_FILE_KEYS}
+    except (OSError, ValueError) as err:
+        raise InputError(f"cannot read keypoint file {path}: {err}") from None
+    missing = [key for key in ("pred", "gt") if key not in arrays]
+    if missing:
+        raise InputError(f"keypoint file {path} has no {' or '.join(missing)} array (expected pred, gt (M, H, 21, 3))")
+    return from_arrays(**arrays, source=path)
+
+
+def from_prediction_store(store: PredictionStore) -> HandKeypoints:
+    """Both hands' keypoints of a prediction store, by the canonical-hand forward kinematics.
+
+    A keypoint is valid where the ground-truth mask keeps its wrist and every joint on its chain; the state's
+    keypoints use the mask of the chunk's first frame."""
+    from advdex_common.kinematics import jaas_keypoints, keypoint_mask  # imports torch: only for JAAS input
+
+    valid = np.asarray(keypoint_mask(store.mask), bool)
+    state = np.asarray(jaas_keypoints(store.state.astype(np.float64)))
+    present = np.stack([hands_present(store.mask)[hand] for hand in HANDS], axis=-1)
+    hand_absent = int((~present).sum()) * N_KEYPOINTS
+    return HandKeypoints(
+        pred=np.asarray(jaas_keypoints(store.pred.astype(np.float64))),
+        gt=np.asarray(jaas_keypoints(store.gt.astype(np.float64))),
+        valid=valid,
+        object_points=store.object_points,
+        state=state,
+        state_valid=valid[:, 0] & np.isfinite(state).all(-1),
+        sample_task=store.sample_task,
+        sample_domain=store.sample_domain,
+        excluded={"hand_absent": hand_absent, "masked_chain": int((~valid).sum()) - hand_absent},
+        source=store.url,
+    )
+
+
+def load(source: str | os.PathLike | PredictionStore | HandKeypoints) -> HandKeypoints:
+    """Keypoints of any input: a keypoint file (``*.npz``), a prediction store (path, URL or opened)."""
+    if isinstance(source, HandKeypoints):
+        return source
+    if isinstance(source, PredictionStore):
+        return from_prediction_store(source)
+    source = os.fspath(source)
+    if source.endswith(".npz"):
+        return load_keypoint_file(source)
+    return from_prediction_store(open_predictions(source))

@@ -1,0 +1,198 @@
+"""The metrics: d_h-o, MPJPE (absolute, root-relative, Procrustes-aligned), MWTE, PCK-AUC, breakdowns and
+bootstrap confidence intervals, all in millimetres.
+
+Every headline number is a ratio of per-sample sums (error sums over counts; per keypoint for the FreiHAND
+figures), so the bootstrap resamples those sums with multinomial weights instead of recomputing anything.
+"""
+
+from __future__ import annotations
+
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+from advdex_common.jaas import FINGERS
+from hand_metrics.distance import min_distances
+from hand_metrics.inputs import N_KEYPOINTS, HandKeypoints
+from hand_metrics.procrustes import align
+
+THRESHOLDS_MM = np.linspace(0.0, 50.0, 100)
+_NOISE_MM = 1e-6  # errors below this count as 0 at the 0 mm threshold (float noise of an exact alignment)
+SCALARS = ("d_ho_mm", "d_ho_init_mm", "mpjpe_mm", "mpjpe_ra_mm", "pa_mpjpe_mm", "mwte_mm")
+PER_KEYPOINT = ("mpjpe_kp_mean_mm", "auc_0_50", "auc_0_50_pa")
+HEADLINE = SCALARS + PER_KEYPOINT
+FINGER_KEYPOINTS = {finger: slice(1 + 4 * i, 5 + 4 * i) for i, finger in enumerate(FINGERS)}
+_BOOTSTRAP_BLOCK = 100
+
+
+def _auc_weights() -> np.ndarray:
+    """``tail[i]`` = trapezoid weight of thresholds ``i..`` over the span, so that an error e adds
+    ``tail[searchsorted(THRESHOLDS_MM, e)]`` to the area under its keypoint's PCK curve (PCK counts e <= t)."""
+    dt = THRESHOLDS_MM[1] - THRESHOLDS_MM[0]
+    weights = np.full(len(THRESHOLDS_MM), dt)
+    weights[[0, -1]] = dt / 2
+    span = THRESHOLDS_MM[-1] - THRESHOLDS_MM[0]
+    return np.append(np.cumsum(weights[::-1])[::-1] / span, 0.0)
+
+
+_AUC_TAIL = _auc_weights()
+
+
+def _auc_terms(errors_mm: np.ndarray) -> np.ndarray:
+    return _AUC_TAIL[np.searchsorted(THRESHOLDS_MM, errors_mm - _NOISE_MM, side="left")]
+
+
+def _finish(sums: np.ndarray, counts: np.ndarray) -> dict[str, np.ndarray]:
+    """Headline values from summed statistics (..., F): scalar ratios, then per-keypoint ratios averaged over
+    the keypoints that have entries."""
+    have = counts > 0
+    ratio = np.divide(sums, counts, out=np.zeros_like(sums), where=have)
+    out = {key: np.where(have[..., i], ratio[..., i], np.nan) for i, key in enumerate(SCALARS)}
+    for j, key in enumerate(PER_KEYPOINT):
+        block = slice(len(SCALARS) + j * N_KEYPOINTS, len(SCALARS) + (j + 1) * N_KEYPOINTS)
+        n = have[..., block].sum(-1)
+        out[key] = np.divide(ratio[..., block].sum(-1), n, out=np.full(n.shape, np.nan), where=n > 0)
+    return out
+
+
+def _bootstrap_ci(sums: np.ndarray, counts: np.ndarray, n: int, seed: int) -> dict[str, np.ndarray]:
+    """2.5 and 97.5 percentiles of every headline value over ``n`` resamples of the samples."""
+    rng = np.random.default_rng(seed)
+    m = len(sums)
+    draws = {key: [] for key in HEADLINE}
+    for start in range(0, n, _BOOTSTRAP_BLOCK):
+        b = min(_BOOTSTRAP_BLOCK, n - start)
+        picks = rng.integers(0, m, size=(b, m)) + m * np.arange(b)[:, None]
+        weights = np.bincount(picks.ravel(), minlength=b * m).reshape(b, m).astype(np.float64)
+        for key, values in _finish(weights @ sums, weights @ counts).items():
+            draws[key].append(values)
+    out = {}
+    for key, chunks in draws.items():
+        values = np.concatenate(chunks)
+        values = values[np.isfinite(values)]
+        out[key] = np.percentile(values, [2.5, 97.5]) if len(values) else None
+    return out
+
+
+def _pck_curve(errors_mm: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """Per-keypoint PCK over THRESHOLDS_MM, averaged over the keypoints that have entries (FreiHAND)."""
+    curves = []
+    for k in range(errors_mm.shape[-1]):
+        e = np.sort(errors_mm[..., k][valid[..., k]])
+        if len(e):
+            curves.append(np.searchsorted(e, THRESHOLDS_MM + _NOISE_MM, side="right") / len(e))
+    return np.mean(curves, axis=0) if curves else np.full(len(THRESHOLDS_MM), np.nan)
+
+
+def _num(x) -> float | None:
+    return round(float(x), 6) if x is not None and np.isfinite(x) else None
+
+
+def _mean(total, count) -> float | None:
+    return _num(total / count) if count else None
+
+
+def _groups(labels: np.ndarray | None, sums, counts, invalid) -> dict | None:
+    if labels is None:
+        return None
+    out = {}
+    for label in np.unique(labels):
+        rows = labels == label
+        values = _finish(sums[rows].sum(0), counts[rows].sum(0))
+        out[str(label)] = {key: _num(values[key]) for key in HEADLINE}
+        out[str(label)] |= {"n_samples": int(rows.sum()), "n_invalid": int(invalid[rows].sum())}
+    return out
+
+
+def _hand_object_distances(data: HandKeypoints, pred, valid, invalid) -> tuple[np.ndarray, np.ndarray, dict]:
+    """d_h-o and d_h-o init per sample (mm, NaN where undefined), and the reasons for a null mean."""
+    m = len(pred)
+    null_reasons = {}
+    if data.object_points is None:
+        reason = "no object point cloud in the input"
+        return np.full(m, np.nan), np.full(m, np.nan), {"d_ho_mm": reason, "d_ho_init_mm": reason}
+    queries = [(pred[..., 1:, :].reshape(m, -1, 3), valid[..., 1:].reshape(m, -1))]
+    if data.state is not None:
+        state_valid = data.state_valid & ~invalid[:, None, None]
+        queries.append((data.state[..., 1:, :].reshape(m, -1, 3), state_valid[..., 1:].reshape(m, -1)))
+    else:
+        null_reasons["d_ho_init_mm"] = "no state keypoints in the input"
+    distances = [1000.0 * d for d in min_distances(data.object_points, queries)]
+    d_ho, d_ho_init = distances[0], distances[1] if data.state is not None else np.full(m, np.nan)
+    for key, d, what in (("d_ho_mm", d_ho, "predicted"), ("d_ho_init_mm", d_ho_init, "state")):
+        if not np.isfinite(d).any():
+            null_reasons.setdefault(key, f"no sample has both valid {what} finger keypoints and object points")
+    return d_ho, d_ho_init, null_reasons
+
+
+def evaluate_keypoints(data: HandKeypoints, *, bootstrap: int = 1000, seed: int = 0, name: str | None = None) -> dict:
+    """Every metric of ``data`` as a JSON-ready summary (distances in mm, ``None`` where undefined with its
+    reason in ``null_reasons``); see docs/hand-metrics.md for the definitions."""
+    m = data.valid.shape[0]
+    invalid = (~np.isfinite(data.pred).all(-1) & data.valid).any((1, 2, 3))
+    valid = data.valid & ~invalid[:, None, None, None]
+    pred = np.where(valid[..., None], data.pred, 0.0)
+    gt = np.where(valid[..., None], data.gt, 0.0)
+    with ThreadPoolExecutor(1) as pool:  # the KD-trees run beside the array work
+        distances = pool.submit(_hand_object_distances, data, pred, valid, invalid)
+        err = 1000.0 * np.linalg.norm(pred - gt, axis=-1)
+        ra_valid = valid & valid[..., :1]
+        err_ra = 1000.0 * np.linalg.norm((pred - pred[..., :1, :]) - (gt - gt[..., :1, :]), axis=-1)
+        n_frame = valid.sum(-1)
+        pa_valid = valid & (n_frame >= 3)[..., None]
+        err_pa = 1000.0 * np.linalg.norm(align(pred, gt, pa_valid) - gt, axis=-1)
+        auc_terms, auc_terms_pa = _auc_terms(err), _auc_terms(err_pa)
+        d_ho, d_ho_init, null_reasons = distances.result()
+
+    per_sample = [
+        (np.nan_to_num(d_ho), np.isfinite(d_ho)),
+        (np.nan_to_num(d_ho_init), np.isfinite(d_ho_init)),
+        ((err * valid).sum((1, 2, 3)), valid.sum((1, 2, 3))),
+        ((err_ra * ra_valid).sum((1, 2, 3)), ra_valid.sum((1, 2, 3))),
+        ((err_pa * pa_valid).sum((1, 2, 3)), pa_valid.sum((1, 2, 3))),
+        ((err[..., 0] * valid[..., 0]).sum((1, 2)), valid[..., 0].sum((1, 2))),
+    ]
+    per_keypoint = [  # (M, 21) each, in PER_KEYPOINT order
+        ((err * valid).sum((1, 2)), valid.sum((1, 2))),
+        ((auc_terms * valid).sum((1, 2)), valid.sum((1, 2))),
+        ((auc_terms_pa * pa_valid).sum((1, 2)), pa_valid.sum((1, 2))),
+    ]
+    sums = np.column_stack([s for s, _ in per_sample + per_keypoint])
+    counts = np.column_stack([c for _, c in per_sample + per_keypoint]).astype(np.float64)
+
+    values = _finish(sums.sum(0), counts.sum(0))
+    for key in HEADLINE:
+        if not np.isfinite(values[key]):
+            null_reasons.setdefault(key, "no valid entries (every keypoint masked or every sample invalid)")
+    ci = _bootstrap_ci(sums, counts, bootstrap, seed) if bootstrap > 0 else {}
+
+    steps = (err * valid).sum((0, 2, 3)), valid.sum((0, 2, 3))
+    wrist_steps = (err[..., 0] * valid[..., 0]).sum((0, 2)), valid[..., 0].sum((0, 2))
+    summary = {"name": name, "input": data.source}
+    summary |= {key: _num(values[key]) for key in HEADLINE}
+    summary |= {
+        "n_samples": int(m),
+        "n_invalid": int(invalid.sum()),
+        "n_excluded_keypoints": int(sum(data.excluded.values())),
+        "excluded_by_reason": {reason: int(n) for reason, n in data.excluded.items()},
+        "n_pa_excluded_frames": int(((n_frame > 0) & (n_frame < 3)).sum()),
+        "ci95": {
+            key: None if summary[key] is None or ci.get(key) is None else [_num(v) for v in ci[key]] for key in HEADLINE
+        },
+        "per_finger": {
+            finger: _mean((err[..., s] * valid[..., s]).sum(), valid[..., s].sum())
+            for finger, s in FINGER_KEYPOINTS.items()
+        },
+        "per_step": [_mean(t, c) for t, c in zip(*steps, strict=True)],
+        "per_step_mwte": [_mean(t, c) for t, c in zip(*wrist_steps, strict=True)],
+        "per_task": _groups(data.sample_task, sums, counts, invalid),
+        "per_domain": _groups(data.sample_domain, sums, counts, invalid),
+        "null_reasons": null_reasons,
+        "pck": {
+            "thresholds_mm": [_num(t) for t in THRESHOLDS_MM],
+            "abs": [_num(p) for p in _pck_curve(err, valid)],
+            "pa": [_num(p) for p in _pck_curve(err_pa, pa_valid)],
+        },
+        "bootstrap": {"n": int(bootstrap), "seed": int(seed)},
+    }
+    return summary

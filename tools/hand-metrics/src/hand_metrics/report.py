@@ -1,0 +1,127 @@
+"""Reports of the summaries: the JSON file, the rich table, the Markdown table and the plot, written atomically."""
+
+from __future__ import annotations
+
+import json
+import os
+import secrets
+from collections.abc import Callable
+from pathlib import Path
+
+from rich.table import Table
+
+from advdex_common.errors import InputError
+
+# (key, column title, format) of the tables; mm to 0.1 as in the paper, AUC to 0.001
+COLUMNS = (
+    ("d_ho_mm", "d_h-o", "{:.1f}"),
+    ("d_ho_init_mm", "d_h-o init", "{:.1f}"),
+    ("mpjpe_mm", "MPJPE", "{:.1f}"),
+    ("mpjpe_ra_mm", "MPJPE-RA", "{:.1f}"),
+    ("pa_mpjpe_mm", "PA-MPJPE", "{:.1f}"),
+    ("mwte_mm", "MWTE", "{:.1f}"),
+    ("auc_0_50", "AUC", "{:.3f}"),
+    ("auc_0_50_pa", "PA-AUC", "{:.3f}"),
+)
+
+
+def default_report_path(source: str) -> Path:
+    """``<stem>.metrics.json`` beside a local input; in the working directory for a URL."""
+    name = source.rstrip("/").rsplit("/", 1)[-1]
+    for suffix in (".zarr.zip", ".zarr", ".npz", ".zip"):
+        if name.endswith(suffix):
+            name = name[: -len(suffix)]
+            break
+    parent = Path(".") if "://" in source else Path(source.rstrip("/")).parent
+    return parent / f"{name}.metrics.json"
+
+
+def check_new(path: Path | None, overwrite: bool) -> None:
+    """InputError if ``path`` exists and may not be overwritten."""
+    if path is not None and path.exists() and not overwrite:
+        raise InputError(f"{path} already exists (pass --overwrite to replace it)")
+
+
+def write_atomic(path: Path, write: Callable[[Path], None], overwrite: bool) -> Path:
+    """Call ``write(tmp)`` on a temporary sibling ``.<name>.tmp-<pid>-<random>``, then rename it to ``path``."""
+    check_new(path, overwrite)
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}-{secrets.token_hex(4)}")
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return path
+
+
+def write_json(path: Path, payload, overwrite: bool) -> Path:
+    return write_atomic(path, lambda tmp: tmp.write_text(json.dumps(payload, indent=2) + "\n"), overwrite)
+
+
+def _cell(summary: dict, key: str, fmt: str, ci: bool) -> str:
+    value = summary[key]
+    if value is None:
+        return "n/a"
+    low_high = summary["ci95"].get(key)
+    if not ci or low_high is None:
+        return fmt.format(value)
+    return f"{fmt.format(value)} [{fmt.format(low_high[0])}, {fmt.format(low_high[1])}]"
+
+
+def rich_table(summaries: list[dict]) -> Table:
+    """The headline numbers, one row per input (the 95% CIs are in the JSON and the Markdown table)."""
+    table = Table(title="hand-metrics (mm; AUC of PCK 0-50 mm)", caption="95% CIs: see the JSON or --markdown")
+    for title in ("method", *(c[1] for c in COLUMNS), "n", "invalid"):
+        table.add_column(title, justify="left" if title == "method" else "right", no_wrap=True)
+    for s in summaries:
+        cells = [_cell(s, key, fmt, ci=False) for key, _, fmt in COLUMNS]
+        table.add_row(s["name"], *cells, str(s["n_samples"]), str(s["n_invalid"]))
+    return table
+
+
+def markdown_table(summaries: list[dict]) -> str:
+    """A Markdown table of the headline numbers (arrows: lower / higher is better), CI in brackets."""
+    arrows = {"d_ho_init_mm": ""} | {key: " ↑" for key in ("auc_0_50", "auc_0_50_pa")}
+    header = ["Method", *(f"{title}{arrows.get(key, ' ↓')}" for key, title, _ in COLUMNS), "n"]
+    lines = ["| " + " | ".join(header) + " |", "|" + "|".join(["---"] + [":-:"] * (len(header) - 1)) + "|"]
+    for s in summaries:
+        cells = [_cell(s, key, fmt, ci=True) for key, _, fmt in COLUMNS]
+        lines.append("| " + " | ".join([s["name"], *cells, str(s["n_samples"])]) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def write_markdown(path: Path, summaries: list[dict], overwrite: bool) -> Path:
+    return write_atomic(path, lambda tmp: tmp.write_text(markdown_table(summaries)), overwrite)
+
+
+def _floats(values: list) -> list[float]:
+    return [float("nan") if v is None else v for v in values]
+
+
+def write_plot(path: Path, summaries: list[dict], overwrite: bool) -> Path:
+    """Per-step MPJPE / MWTE curves and the PCK curves (absolute and Procrustes-aligned) of every input."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (steps, pck) = plt.subplots(1, 2, figsize=(11, 4))
+    for s, color in zip(summaries, plt.rcParams["axes.prop_cycle"].by_key()["color"] * 10, strict=False):
+        horizon = range(1, len(s["per_step"]) + 1)
+        steps.plot(horizon, _floats(s["per_step"]), "-o", ms=3, color=color, label=f"{s['name']} MPJPE")
+        steps.plot(horizon, _floats(s["per_step_mwte"]), "--", color=color, label=f"{s['name']} MWTE")
+        for curve, style, label in (("abs", "-", "abs"), ("pa", "--", "PA")):
+            pck.plot(
+                s["pck"]["thresholds_mm"], _floats(s["pck"][curve]), style, color=color, label=f"{s['name']} {label}"
+            )
+    steps.set(xlabel="horizon step (t+k)", ylabel="error (mm)", title="error per horizon step")
+    pck.set(xlabel="threshold (mm)", ylabel="PCK", title="PCK of the 21 keypoints", ylim=(0, 1.01))
+    for ax in (steps, pck):
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    try:
+        image_format = path.suffix.lstrip(".") or "png"
+        return write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=120, format=image_format), overwrite)
+    finally:
+        plt.close(fig)
