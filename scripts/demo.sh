@@ -13,4 +13,4 @@ jaas-map example gripper --out "$out/gripper" -n 2 | jaas-map --from gripper --o
 
 echo "== 3. one mixed store, validated and inspected" >&2
 jaas-map merge "$out/mano.jaas.zarr" "$out/dexh13.jaas.zarr" "$out/gripper.jaas.zarr" --out "$out/mixed.jaas.zarr" \
-  | jaas-map validate | jaas-map inspect
+  --drop-partial | jaas-map validate | jaas-map inspect

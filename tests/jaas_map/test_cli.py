@@ -42,10 +42,13 @@ def test_store_contents_match_the_mapping(tmp_path):
 def test_validate_and_merge(tmp_path):
     run("jaas-map example mano --out m -n 2 --frames 8 | jaas-map --from mano --out a.zarr", tmp_path, check=True)
     run("jaas-map example gripper --out g -n 3 --frames 8 | jaas-map --from gripper --out b.zarr", tmp_path, check=True)
-    result = run("jaas-map merge a.zarr b.zarr --out c.zarr | jaas-map validate", tmp_path, check=True)
+    result = run("jaas-map merge a.zarr b.zarr --out c.zarr", tmp_path)
+    assert result.returncode == 2 and "a.zarr has tactile but b.zarr lacks it" in result.stderr  # MANO has tactile
+    result = run("jaas-map merge a.zarr b.zarr --out c.zarr --drop-partial | jaas-map validate", tmp_path, check=True)
     assert result.stdout.strip() == "c.zarr"
     store = open_store(str(tmp_path / "c.zarr"))
     assert store.n_episodes == 5 and store.domains == ["human"] * 2 + ["gripper"] * 3
+    assert store.embodiment == "mixed" and not store.has_tactile and store.has_images
     (tmp_path / "c.zarr" / "zarr.json").write_text("{}")
     result = run("jaas-map validate c.zarr", tmp_path)
     assert result.returncode == 2 and result.stderr.startswith("error: ")

@@ -19,6 +19,7 @@ the input's float dtype (float64 for non-float input).
 
 from __future__ import annotations
 
+import contextlib
 import functools
 from collections.abc import Callable
 
@@ -31,6 +32,16 @@ from advdex_common.errors import InputError
 # Below this squared angle (or squared sine), closed forms divide by ~0: use their Taylor series instead.
 _SMALL_SQUARED = 1e-6
 _NUMPY_BLOCK = 65536
+
+
+@contextlib.contextmanager
+def _one_thread():
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(threads)
 
 
 def _rotation_op(name: str, trailing: tuple[int, ...]) -> Callable:
@@ -49,9 +60,11 @@ def _rotation_op(name: str, trailing: tuple[int, ...]) -> Callable:
                 raise InputError(f"{fn.__name__}: {name} must have shape [{expected}], got {tuple(x.shape)}")
             if not is_numpy:
                 return fn(x)
-            # numpy batches go through in cache-sized blocks: several times faster than one huge batch
+            # numpy batches go through in cache-sized blocks on one thread: several times faster than one huge
+            # batch, and than torch's thread pool on such small elementwise ops when the cores are busy
             flat = x.reshape(-1, *trailing)
-            result = torch.cat([fn(block) for block in flat.split(_NUMPY_BLOCK)]) if len(flat) else fn(flat)
+            with _one_thread():
+                result = torch.cat([fn(block) for block in flat.split(_NUMPY_BLOCK)]) if len(flat) else fn(flat)
             return result.reshape(*x.shape[: x.ndim - len(trailing)], *result.shape[1:]).numpy().astype(out_dtype)
 
         return wrapper

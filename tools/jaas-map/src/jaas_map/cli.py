@@ -8,10 +8,10 @@ from enum import StrEnum
 from typing import Annotated
 
 import typer
-from advdex_common.store import merge_stores, open_store
 
 from advdex_common.cli import emit, paths_from_args_or_stdin, run_cli, stderr
 from advdex_common.errors import InputError
+from advdex_common.store import merge_stores, open_store
 from jaas_map.convert import ConvertOptions, convert
 from jaas_map.examples import FORMATS, write_examples
 from jaas_map.inspect_store import coverage_table, overview_table, stats_table, summarize
@@ -93,10 +93,12 @@ def merge_command(
     stores: Annotated[list[str] | None, typer.Argument(help="stores to concatenate; stdin when omitted")] = None,
     out: Annotated[str, typer.Option(help="the merged store")] = ...,
     overwrite: Annotated[bool, typer.Option(help="replace an existing store at --out")] = False,
+    drop_partial: Annotated[bool, typer.Option(help="leave out optional arrays only some inputs have")] = False,
 ) -> None:
     """Concatenate stores of the same JAAS version into one (statistics recomputed)."""
     urls = paths_from_args_or_stdin(stores)
-    emit(merge_stores(urls, out, overwrite=overwrite, provenance={"tool": "jaas-map merge", "inputs": urls}))
+    provenance = {"tool": "jaas-map merge", "inputs": urls}
+    emit(merge_stores(urls, out, overwrite=overwrite, provenance=provenance, drop_partial=drop_partial))
 
 
 @app.command("example")
