@@ -201,8 +201,8 @@ def test_gripper_wrist_frame_is_a_proper_rotation_approaching_along_the_fingers(
     np.testing.assert_allclose(rotation @ [0, 0, 1], [-1, 0, 0])  # approach axis: along the fingers
     np.testing.assert_allclose(rotation @ [0, 1, 0], [0, 0, 1])  # jaw opening: toward the thumb side
     np.testing.assert_allclose(rotation @ [1, 0, 0], [0, -1, 0])  # palm normal
-    with pytest.raises(InputError, match="kinematics"):
-        load_hand_description("gripper")
+    tree = load_hand_description("gripper")
+    assert tree.root == "base" and [j.name for j in tree.actuated_joints] == ["width"]
 
 
 # --- the description model and its YAML -------------------------------------------------------------------------

@@ -3,9 +3,9 @@
 
 Conventions (URDF's): a joint's ``xyz``/``rpy`` place the child link's frame in the parent link's frame, ``rpy``
 being fixed-axis roll-pitch-yaw, R = Rz(yaw) @ Ry(pitch) @ Rx(roll); revolute joints turn about ``axis`` in the
-child frame, prismatic joints slide along it. Geom sizes: box = full extents (x, y, z); capsule and cylinder = (radius, length), the length of
-the axis segment (between the cap centres for a capsule), axis = the geom's local z; sphere = (radius,). Masses in
-kg; inertia is derived from the collision geoms (solids of uniform density).
+child frame, prismatic joints slide along it. Geom sizes: box = full extents (x, y, z); capsule and cylinder =
+(radius, length), the length of the axis segment (between the cap centres for a capsule), axis = the geom's local
+z; sphere = (radius,). Masses in kg; inertia is derived from the collision geoms (solids of uniform density).
 
 A hand's YAML (data/hands/*.yaml) describes its tree under ``kinematics:``; the limits of its actuated joints come
 from the embodiment's ``joints:`` list and nowhere else. See docs/kinematics.md.

@@ -1,1 +1,1 @@
-"""advdex-eval: Run MuJoCo DexH13 task trials with success rates, and generate the simulated human, DexH13 and gripper demonstrations the policy learns from."""
+"""advdex-eval: MuJoCo DexH13 task trials with success rates, and the simulated demonstrations they learn from."""

@@ -8,7 +8,12 @@ from advdex_common.cli import run_cli
 
 app = typer.Typer(
     add_completion=False,
-    help="Run MuJoCo DexH13 task trials with success rates, and generate the simulated human, DexH13 and gripper demonstrations the policy learns from.\n\nNOT BUILT YET: this command is a placeholder; planned usage: advdex-eval trials --policy scripted|CKPT ... ; advdex-eval demos --embodiment human|dexh13|gripper --task T -n N --out DIR",
+    help=(
+        "Run MuJoCo DexH13 task trials with success rates, and generate the simulated human, DexH13 and gripper "
+        "demonstrations the policy learns from.\n\nNOT BUILT YET: this command is a placeholder; planned usage: "
+        "advdex-eval trials --policy scripted|CKPT ... ; "
+        "advdex-eval demos --embodiment human|dexh13|gripper --task T -n N --out DIR"
+    ),
 )
 
 

@@ -1,0 +1,33 @@
+"""MuJoCo models of the three embodiments (DexH13, the canonical human hand, a parallel gripper), generated from
+advdex-common's kinematic descriptions, and the mapping of their native vectors to the simulator's state
+(docs/sim-models.md)."""
+
+from advdex_eval.sim.hand_model import HandModel
+from advdex_eval.sim.mjcf import (
+    TIMESTEP,
+    WELD_SOLIMP,
+    WELD_SOLREF,
+    WRIST_JOINT,
+    WRIST_TARGET,
+    WRIST_WELD,
+    hand_mjcf,
+    hand_spec,
+)
+from advdex_eval.sim.style import SKIN_TONES
+from advdex_eval.sim.trees import EMBODIMENTS, hand_description, mirror_tree
+
+__all__ = [
+    "EMBODIMENTS",
+    "SKIN_TONES",
+    "TIMESTEP",
+    "WELD_SOLIMP",
+    "WELD_SOLREF",
+    "WRIST_JOINT",
+    "WRIST_TARGET",
+    "WRIST_WELD",
+    "HandModel",
+    "hand_description",
+    "hand_mjcf",
+    "hand_spec",
+    "mirror_tree",
+]

@@ -1,0 +1,95 @@
+"""One simulated hand's native vector <-> its mocap target, joint positions and actuator controls."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from advdex_common import jaas
+from advdex_common.embodiments import get_embodiment
+from advdex_common.embodiments.base import jaas_to_wrist, native_to_pose, pose_to_native, wrist_to_jaas
+from advdex_common.errors import InputError
+from advdex_eval.sim.mjcf import WRIST_JOINT, WRIST_TARGET
+from advdex_eval.sim.trees import hand_description
+
+
+class HandModel:
+    """A hand of ``embodiment`` ("mano", "dexh13", "gripper") and ``side`` inside a compiled model, its names
+    prefixed by ``prefix`` (as attached into a scene).
+
+    Native vectors are one hand's: mano 51 (transl, global_orient, hand_pose in MANO order; the wrist body sits at
+    J0 = transl + the template's J0), dexh13 19 and gripper 7 (native wrist frame pose as position + axis-angle,
+    then the actuated joints in native order). The wrist pose is in the world frame."""
+
+    def __init__(self, model: mujoco.MjModel, embodiment: str, side: str = "right", prefix: str = ""):
+        self.embodiment = get_embodiment(embodiment)
+        self.side = side
+        self.is_mano = embodiment == "mano"
+        tree = hand_description(embodiment, side)
+
+        def find(kind: mujoco.mjtObj, name: str) -> int:
+            index = mujoco.mj_name2id(model, kind, prefix + name)
+            if index < 0:
+                raise InputError(f"the model has no {kind.name.removeprefix('mjOBJ_').lower()} {prefix + name!r}")
+            return index
+
+        self.root = find(mujoco.mjtObj.mjOBJ_BODY, tree.root)
+        self.mocap = int(model.body_mocapid[find(mujoco.mjtObj.mjOBJ_BODY, WRIST_TARGET)])
+        free = find(mujoco.mjtObj.mjOBJ_JOINT, WRIST_JOINT)
+        self.free_qpos = int(model.jnt_qposadr[free])
+        if self.is_mano:  # native joints = the JAAS Euler slots, one hinge each
+            names = [f"{joint.replace('.', '_')}_{axis}" for joint in jaas.JOINTS for axis in "xyz"]
+        else:
+            names = list(self.embodiment.joint_names)
+        joints = [find(mujoco.mjtObj.mjOBJ_JOINT, name) for name in names]
+        self.qpos = model.jnt_qposadr[joints]
+        self.ctrl = np.array([find(mujoco.mjtObj.mjOBJ_ACTUATOR, name) for name in names])
+        passive = [j for j in tree.joints if j.coupling is not None]
+        self.passive_qpos = model.jnt_qposadr[[find(mujoco.mjtObj.mjOBJ_JOINT, j.name) for j in passive]]
+        self.passive_driver = np.array([names.index(j.coupling.joint) for j in passive], int)
+        self.passive_ratio = np.array([j.coupling.ratio for j in passive])
+        self.passive_offset = np.array([j.coupling.offset for j in passive])
+        self.dofs = np.flatnonzero(model.body_rootid[model.dof_bodyid] == self.root)  # free joint + fingers
+
+    def _split(self, native) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """native -> (wrist rotation (3, 3), wrist position (3,), joint values in model order)."""
+        native = np.asarray(native, np.float64)
+        if native.shape != (self.embodiment.native_dim,):
+            raise InputError(f"{self.embodiment.name}: expected one native hand of {self.embodiment.native_dim}")
+        if self.is_mano:
+            hand = self.embodiment.hand_to_jaas(native, self.side)
+            rotation, position = jaas_to_wrist(hand)
+            return rotation, position, hand[jaas.FINGER_JOINTS]
+        rotation, position = native_to_pose(native)
+        return rotation, position, native[6:]
+
+    def _set_target(self, data: mujoco.MjData, rotation: np.ndarray, position: np.ndarray, q: np.ndarray) -> None:
+        quat = np.empty(4)
+        mujoco.mju_mat2Quat(quat, rotation.reshape(9))
+        data.mocap_pos[self.mocap], data.mocap_quat[self.mocap] = position, quat
+        data.ctrl[self.ctrl] = q
+
+    def set_native(self, data: mujoco.MjData, native) -> None:
+        """Teleport the hand to a pose: mocap target, free joint and joint positions (passive joints coupled),
+        velocities zeroed, and the actuators commanded to hold it. Call mj_forward before reading positions."""
+        rotation, position, q = self._split(native)
+        self._set_target(data, rotation, position, q)
+        data.qpos[self.free_qpos : self.free_qpos + 3] = position
+        data.qpos[self.free_qpos + 3 : self.free_qpos + 7] = data.mocap_quat[self.mocap]
+        data.qpos[self.qpos] = q
+        data.qpos[self.passive_qpos] = self.passive_ratio * q[self.passive_driver] + self.passive_offset
+        data.qvel[self.dofs] = 0.0
+
+    def command(self, data: mujoco.MjData, native) -> None:
+        """Drive the hand toward a pose: the wrist's mocap target and the position actuators' controls."""
+        self._set_target(data, *self._split(native))
+
+    def read_native(self, data: mujoco.MjData) -> np.ndarray:
+        """The hand's native vector now: its wrist frame from the root body's pose, joints from qpos."""
+        rotation, position = data.xmat[self.root].reshape(3, 3), data.xpos[self.root]
+        q = data.qpos[self.qpos]
+        if not self.is_mano:
+            return np.concatenate([pose_to_native(rotation, position), q])
+        hand = np.zeros(jaas.HAND_DIM)
+        hand[jaas.WRIST], hand[jaas.FINGER_JOINTS] = wrist_to_jaas(rotation, position), q
+        return self.embodiment.hand_from_jaas(hand, self.side)[0]
