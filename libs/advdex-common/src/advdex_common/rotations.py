@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import threading
 from collections.abc import Callable
 
 import numpy as np
@@ -34,14 +35,25 @@ _SMALL_SQUARED = 1e-6
 _NUMPY_BLOCK = 65536
 
 
+_thread_lock = threading.Lock()
+_single_threaded = {"users": 0, "threads": 1}
+
+
 @contextlib.contextmanager
 def _one_thread():
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
+    """Run torch on one intra-op thread while any caller is inside (safe when callers run in threads)."""
+    with _thread_lock:
+        if _single_threaded["users"] == 0:
+            _single_threaded["threads"] = torch.get_num_threads()
+            torch.set_num_threads(1)
+        _single_threaded["users"] += 1
     try:
         yield
     finally:
-        torch.set_num_threads(threads)
+        with _thread_lock:
+            _single_threaded["users"] -= 1
+            if _single_threaded["users"] == 0:
+                torch.set_num_threads(_single_threaded["threads"])
 
 
 def _rotation_op(name: str, trailing: tuple[int, ...]) -> Callable:
@@ -54,7 +66,7 @@ def _rotation_op(name: str, trailing: tuple[int, ...]) -> Callable:
             if is_numpy:
                 x = np.asarray(x)
                 out_dtype = x.dtype if np.issubdtype(x.dtype, np.floating) else np.float64
-                x = torch.from_numpy(x.astype(np.float64))
+                x = torch.from_numpy(x.astype(np.float64, copy=False))
             if tuple(x.shape[len(x.shape) - len(trailing) :]) != trailing:
                 expected = ", ".join(["..."] + [str(n) for n in trailing])
                 raise InputError(f"{fn.__name__}: {name} must have shape [{expected}], got {tuple(x.shape)}")
@@ -65,7 +77,8 @@ def _rotation_op(name: str, trailing: tuple[int, ...]) -> Callable:
             flat = x.reshape(-1, *trailing)
             with _one_thread():
                 result = torch.cat([fn(block) for block in flat.split(_NUMPY_BLOCK)]) if len(flat) else fn(flat)
-            return result.reshape(*x.shape[: x.ndim - len(trailing)], *result.shape[1:]).numpy().astype(out_dtype)
+            result = result.reshape(*x.shape[: x.ndim - len(trailing)], *result.shape[1:])
+            return result.numpy().astype(out_dtype, copy=False)
 
         return wrapper
 

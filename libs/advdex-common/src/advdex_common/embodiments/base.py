@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import os
 from abc import ABC, abstractmethod
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -98,11 +100,17 @@ class Embodiment(ABC):
             raise ValueError(f"{self.name}: expected native pairs of width {2 * self.native_dim}, got {native.shape}")
         out = np.zeros((*native.shape[:-1], jaas.JAAS_DIM), np.float32)
         mask = np.zeros(jaas.JAAS_DIM, bool)
+        flat_native, flat_out = native.reshape(-1, native.shape[-1]), out.reshape(-1, jaas.JAAS_DIM)
         for k, side in enumerate(jaas.HANDS):
-            if side in hands:
-                part = native[..., k * self.native_dim : (k + 1) * self.native_dim]
-                out[..., jaas.hand_slice(side)] = self.hand_to_jaas(part, side)
-                mask[jaas.hand_slice(side)] = self.hand_mask(side)
+            if side not in hands:
+                continue
+            mask[jaas.hand_slice(side)] = self.hand_mask(side)
+            columns = slice(k * self.native_dim, (k + 1) * self.native_dim)
+
+            def convert(rows: slice, columns=columns, side=side) -> None:
+                flat_out[rows, jaas.hand_slice(side)] = self.hand_to_jaas(flat_native[rows, columns], side)
+
+            _in_parallel(convert, len(flat_native))
         return out, mask
 
     def from_jaas(self, vector: np.ndarray, mask: np.ndarray | None = None) -> tuple[np.ndarray, ClipReport]:
@@ -125,6 +133,20 @@ class Embodiment(ABC):
             native[..., k * self.native_dim : (k + 1) * self.native_dim] = part
             report = report.merged(clipped)
         return native.astype(np.float32), report
+
+
+_BLOCK_FRAMES = 16384  # frames converted at a time: temporaries stay in cache instead of in fresh memory
+
+
+def _in_parallel(convert, n: int) -> None:
+    """``convert(rows)`` over blocks of frames, on one thread per core (the rotation kernels release the GIL)."""
+    blocks = [slice(start, min(start + _BLOCK_FRAMES, n)) for start in range(0, n, _BLOCK_FRAMES)]
+    if len(blocks) < 2:
+        for rows in blocks:
+            convert(rows)
+        return
+    with ThreadPoolExecutor(max_workers=min(len(blocks), os.cpu_count() or 1)) as pool:
+        list(pool.map(convert, blocks))
 
 
 def _rest_hand() -> np.ndarray:
