@@ -91,7 +91,7 @@ def test_bad_store_arrays_are_refused(tmp_path):
     del zarr.open_group(url, mode="r+")["data/state"]
     with pytest.raises(InputError, match="missing required array"):
         open_predictions(url)
-    with pytest.raises(InputError, match="does not exist"):
+    with pytest.raises(InputError, match="no such prediction store"):
         open_predictions(tmp_path / "nothing.zarr")
 
 

@@ -30,7 +30,7 @@ import zarr
 
 from advdex_common.errors import InputError
 from advdex_common.jaas import JAAS_DIM, JAAS_VERSION
-from advdex_common.store.location import Location, build_location, publish
+from advdex_common.store.location import Location, build_location, open_group_readonly, publish
 
 FORMAT = "jaas-predictions"
 VERSION = 1
@@ -165,13 +165,7 @@ def open_predictions(url: str | os.PathLike) -> PredictionStore:
     """Read and validate a prediction store; InputError names what is wrong (format, version, JAAS version,
     missing array, shape or dtype)."""
     url = os.fspath(url).rstrip("/")
-    location = Location.parse(url)
-    if not location.exists():
-        raise InputError(f"prediction store {url} does not exist")
-    try:
-        group = zarr.open_group(location.zarr_store(read_only=True), mode="r")
-    except Exception as err:  # zarr raises several types for "not a group"
-        raise InputError(f"{url}: not a Zarr group ({type(err).__name__}: {err})") from None
+    group = open_group_readonly(url, "prediction store")
     try:
         attrs = dict(group.attrs)
         if attrs.get("format") != FORMAT:

@@ -11,6 +11,7 @@ import zipfile
 from dataclasses import dataclass
 
 import fsspec
+import zarr
 from zarr.abc.store import Store
 from zarr.storage import FsspecStore, LocalStore, ZipStore
 
@@ -65,6 +66,17 @@ class Location:
             shutil.rmtree(self.path, ignore_errors=True)
         elif os.path.lexists(self.path):
             os.remove(self.path)
+
+
+def open_group_readonly(url: str, what: str) -> zarr.Group:
+    """The Zarr group at ``url`` opened read-only; InputError when there is none (``what`` names the kind)."""
+    location = Location.parse(url)
+    if not location.exists():
+        raise InputError(f"{url}: no such {what}")
+    try:
+        return zarr.open_group(location.zarr_store(read_only=True), mode="r")
+    except Exception as err:  # zarr raises several types for "not a group"
+        raise InputError(f"{url}: not a Zarr group ({type(err).__name__}: {err})") from None
 
 
 def build_location(target: Location) -> Location:

@@ -22,7 +22,7 @@ from advdex_common.store.layout import (
     STORE_VERSION,
     Field,
 )
-from advdex_common.store.location import Location
+from advdex_common.store.location import open_group_readonly
 from advdex_common.store.stats import STAT_KEYS
 
 
@@ -112,13 +112,7 @@ def open_store(url: str) -> JaasStore:
     """Open a store and validate it: format, versions, attributes, every array's shape and dtype, lengths
     against ``meta/episode_ends``. Raises InputError naming the store, the item and expected vs got."""
     url = str(url)
-    location = Location.parse(url)
-    if not location.exists():
-        raise InputError(f"{url}: no such store")
-    try:
-        group = zarr.open_group(location.zarr_store(read_only=True), mode="r")
-    except Exception as err:  # zarr raises several types for "not a group"
-        raise InputError(f"{url}: not a Zarr group ({type(err).__name__}: {err})") from None
+    group = open_group_readonly(url, "store")
     _check_attrs(url, dict(group.attrs))
     ends = _array(url, group, EPISODE_ENDS, np.int64, (None,), required=True)[:]
     if len(ends) and (ends[0] <= 0 or np.any(np.diff(ends) <= 0)):
