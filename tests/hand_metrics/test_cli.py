@@ -121,7 +121,7 @@ def test_bad_input_exits_2_with_one_line(tmp_path, npz, monkeypatch, capsys):
         ((future,), "JAAS version 2 is unknown"),
         ((bad,), "horizons (H) disagree"),
         ((mm,), "expected metres"),
-        ((tmp_path / "no.zarr",), "does not exist"),
+        ((tmp_path / "no.zarr",), "no such prediction store"),
         ((npz, npz, "--names", "one"), "--names gives 1 name(s) for 2 input(s)"),
         ((npz, "--bootstrap", "-1"), "--bootstrap"),
     ]
