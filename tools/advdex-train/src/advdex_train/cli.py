@@ -12,7 +12,6 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.markup import escape
 from rich.table import Table
 
 from advdex_common.cli import emit, fail, note, paths_from_args_or_stdin, run_cli, stderr
@@ -38,7 +37,7 @@ class Stage(StrEnum):
 
 @app.command("train")
 def train_command(
-    stores: Annotated[list[str] | None, typer.Argument(help="stores (weight 1 each); else stdin, unless --mix")] = None,
+    stores: Annotated[list[str] | None, typer.Argument(help="stores (weight 1 each); stdin when none and no --mix")] = None,
     mix: Annotated[list[str] | None, typer.Option(help="STORE:WEIGHT, repeatable (e.g. glove.zarr:5)")] = None,
     recipe: Annotated[str | None, typer.Option(help=f"recipe name (default {DEFAULT_RECIPE}; see `recipes`)")] = None,
     stage: Annotated[Stage | None, typer.Option(help="pretrain (recipe's domains) or posttrain")] = None,
@@ -47,7 +46,7 @@ def train_command(
     steps: Annotated[int | None, typer.Option(help="total optimisation steps [20000]")] = None,
     batch: Annotated[int | None, typer.Option(help="global batch size, split over processes [64]")] = None,
     lr: Annotated[float | None, typer.Option(help="learning rate of the action expert [1e-4]")] = None,
-    adv_weight: Annotated[float | None, typer.Option(help="lambda = DANN schedule x this [0.1]")] = None,
+    adv_weight: Annotated[float | None, typer.Option(help="max adversarial lambda (DANN schedule x this) [0.1]")] = None,
     save_every: Annotated[int | None, typer.Option(help="checkpoint every N steps [1000]")] = None,
     eval_every: Annotated[int | None, typer.Option(help="probe and held-out loss every N steps [1000]")] = None,
     log_every: Annotated[int | None, typer.Option(help="metrics line every N steps [10]")] = None,
@@ -61,7 +60,7 @@ def train_command(
     quiet: Annotated[bool, typer.Option(help="no progress on stderr")] = False,
 ) -> None:
     """Train on a store mixture and print the checkpoint directory."""
-    from advdex_train.loop import Diverged, train
+    from advdex_train.loop import Diverged, Run, train
 
     given = {"steps": steps, "batch": batch, "lr": lr, "adv_weight": adv_weight, "save_every": save_every,
              "eval_every": eval_every, "log_every": log_every, "seed": seed, "device": device, "workers": workers,
@@ -95,9 +94,7 @@ def _fresh_run(stores, mix, recipe_name, init, given, sets, out, overwrite, quie
     if recipe.from_scratch and init:
         raise InputError(f"recipe {recipe.name} trains from random weights; it takes no --init (got {init})")
     if recipe.from_scratch and given.get("stage", "posttrain") != "posttrain":
-        raise InputError(
-            f"recipe {recipe.name} is the posttrain stage without pretraining, not --stage {given['stage']}"
-        )
+        raise InputError(f"recipe {recipe.name} is the posttrain stage without pretraining; got --stage {given['stage']}")
     entries = [MixtureEntry.parse(m) for m in mix or []]
     if stores or not entries:
         entries = [MixtureEntry(url) for url in paths_from_args_or_stdin(stores)] + entries
@@ -134,17 +131,16 @@ def recipes_command(as_json: Annotated[bool, typer.Option("--json", help="print 
         print(json.dumps([r.to_dict() for r in RECIPES.values()], indent=1))
         return
     table = Table(title="advdex-train recipes")
-    for column in ("recipe", "pretrain domains", "adversary", "action head", "objective"):
-        table.add_column(column, no_wrap=column == "recipe")
+    for column in ("recipe", "pretrain domains", "adversary", "action head", "objective", "what it is"):
+        table.add_column(column, overflow="fold")
     for r in RECIPES.values():
         domains = "all" if r.domains is None else ", ".join(r.domains)
-        domains += "".join(f" except {d}" for d in r.exclude)
+        domains += "".join(f" - {d}" for d in r.exclude)
         adversary = "monitor only" if r.train.get("adv_weight", 1) == 0 else "GRL + DANN"
         head, objective = r.policy.get("action_head", "dit"), r.policy.get("objective", "ddpm")
-        table.add_row(r.name, "posttrain only" if r.from_scratch else domains, adversary, head, objective)
+        table.add_row(r.name, "none (posttrain only)" if r.from_scratch else domains, adversary, head, objective,
+                      r.description)  # fmt: skip
     stderr.print(table)
-    for r in RECIPES.values():
-        stderr.print(f"[bold]{r.name}[/bold]: {escape(r.description)}")
     for name in RECIPES:
         emit(name)
 
