@@ -97,9 +97,7 @@ def axis_angle_to_quat(aa: torch.Tensor) -> torch.Tensor:
     small = angle_sq < _SMALL_SQUARED
     angle = torch.sqrt(torch.where(small, torch.ones_like(angle_sq), angle_sq))
     w = torch.where(small, 1 - angle_sq / 8 + angle_sq**2 / 384, torch.cos(angle / 2))
-    sin_half_over_angle = torch.where(
-        small, 0.5 - angle_sq / 48 + angle_sq**2 / 3840, torch.sin(angle / 2) / angle
-    )
+    sin_half_over_angle = torch.where(small, 0.5 - angle_sq / 48 + angle_sq**2 / 3840, torch.sin(angle / 2) / angle)
     return torch.cat([w, aa * sin_half_over_angle], -1)
 
 
@@ -140,9 +138,7 @@ def matrix_to_quat(R: torch.Tensor) -> torch.Tensor:
     divides by its largest component, so it is accurate for every rotation, angle pi included."""
     m00, m01, m02, m10, m11, m12, m20, m21, m22 = R.flatten(-2).unbind(-1)
     # 4 w^2, 4 x^2, 4 y^2, 4 z^2
-    four_squares = torch.stack(
-        [1 + m00 + m11 + m22, 1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22], -1
-    )
+    four_squares = torch.stack([1 + m00 + m11 + m22, 1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22], -1)
     # row k is 4 q_k * q, written with the entries of R (its k-th entry is 4 q_k^2)
     candidates = torch.stack(
         [

@@ -1,0 +1,75 @@
+"""Processes and machines through torch.distributed: under ``torchrun`` (WORLD_SIZE > 1) every process joins a
+process group (gloo on CPU, NCCL on CUDA) and the model is wrapped in DistributedDataParallel."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import torch
+import torch.distributed as dist
+
+from advdex_common.errors import InputError
+
+
+@dataclass(frozen=True)
+class Dist:
+    rank: int
+    world: int
+    device: torch.device
+
+    @property
+    def main(self) -> bool:
+        return self.rank == 0
+
+    @property
+    def active(self) -> bool:
+        return self.world > 1
+
+
+def pick_device(name: str, local_rank: int = 0) -> torch.device:
+    """``auto``: CUDA (this process's local GPU) when present, else CPU."""
+    if name == "auto":
+        name = "cuda" if torch.cuda.is_available() else "cpu"
+    if name.startswith("cuda"):
+        if not torch.cuda.is_available():
+            raise InputError(f"--device {name}: CUDA is not available on this machine; use --device cpu or auto")
+        return torch.device(name if ":" in name else f"cuda:{local_rank}")
+    if name != "cpu":
+        raise InputError(f"--device must be auto, cpu, cuda or cuda:N, got {name!r}")
+    return torch.device("cpu")
+
+
+def setup(device: str) -> Dist:
+    """Join the process group torchrun describes in the environment; a single process otherwise."""
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    rank, local_rank = int(os.environ.get("RANK", "0")), int(os.environ.get("LOCAL_RANK", "0"))
+    target = pick_device(device, local_rank)
+    if world > 1 and not dist.is_initialized():
+        if target.type == "cuda":
+            torch.cuda.set_device(target)
+        dist.init_process_group("nccl" if target.type == "cuda" else "gloo")
+    return Dist(rank, world, target)
+
+
+def teardown(info: Dist) -> None:
+    if info.active and dist.is_initialized():
+        dist.destroy_process_group()
+
+
+def all_max(info: Dist, values: list[float]) -> list[float]:
+    """Elementwise maximum over ranks (flags: any rank asks to stop, any rank saw a NaN)."""
+    if not info.active:
+        return values
+    t = torch.tensor(values, dtype=torch.float64, device=info.device)
+    dist.all_reduce(t, op=dist.ReduceOp.MAX)
+    return t.tolist()
+
+
+def all_mean(info: Dist, values: list[float]) -> list[float]:
+    """Elementwise mean over ranks (the logged losses of a distributed step)."""
+    if not info.active:
+        return values
+    t = torch.tensor(values, dtype=torch.float64, device=info.device)
+    dist.all_reduce(t)
+    return (t / info.world).tolist()
