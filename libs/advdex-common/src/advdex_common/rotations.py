@@ -127,7 +127,7 @@ def quat_to_matrix(q: torch.Tensor) -> torch.Tensor:
         (s * (x * y + w * z), 1 - s * (x * x + z * z), s * (y * z - w * x)),
         (s * (x * z - w * y), s * (y * z + w * x), 1 - s * (x * x + y * y)),
     )
-    return torch.stack([torch.stack(row, -1) for row in rows], -2)
+    return torch.stack([entry for row in rows for entry in row], -1).unflatten(-1, (3, 3))
 
 
 @_rotation_op("rotation matrix", (3, 3))
@@ -197,7 +197,7 @@ def euler_xyz_to_matrix(euler: torch.Tensor) -> torch.Tensor:
         (sa * sb * cc + ca * sc, ca * cc - sa * sb * sc, -sa * cb),
         (sa * sc - ca * sb * cc, ca * sb * sc + sa * cc, ca * cb),
     )
-    return torch.stack([torch.stack(row, -1) for row in rows], -2)
+    return torch.stack([entry for row in rows for entry in row], -1).unflatten(-1, (3, 3))
 
 
 @_rotation_op("rotation matrix", (3, 3))
