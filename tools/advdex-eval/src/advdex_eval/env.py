@@ -1,0 +1,138 @@
+"""TaskEnv: one task's scene with one embodiment's right hand, reset from a TrialSpec and stepped at the control
+rate, with the camera image and the hand's JAAS state as observations (docs/tasks.md).
+
+Rendering is offscreen; MUJOCO_GL defaults to egl here when this module is the first to import mujoco (MuJoCo
+picks its GL backend on import).
+"""
+
+# ruff: noqa: E402 (MUJOCO_GL must be set before mujoco is imported)
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import mujoco
+import numpy as np
+
+from advdex_common.embodiments import get_embodiment
+from advdex_common.errors import InputError
+from advdex_eval.sim import EMBODIMENTS, HandModel
+from advdex_eval.tasks import TrialSpec, get_task, protocol
+from advdex_eval.tasks.base import HAND_PREFIX, pose
+
+
+class TaskEnv:
+    """``task`` with the right hand of ``embodiment`` ("mano" = human, "dexh13", "gripper") in ``variant``.
+
+    Each ``reset(spec)`` rebuilds the scene from the spec's seed (objects and appearance may differ per trial) and
+    recompiles only when the scene differs from the last one. ``step(native)`` commands the hand (one native
+    vector of the embodiment: the wrist pose and joint targets), runs physics_hz / control_hz physics steps and
+    renders camera "main" (``image_size`` square; no image when ``render`` is False). Attributes after a reset:
+    ``model``, ``data``, ``hand`` (HandModel), ``info`` (the reset's privileged dict), ``instruction``, ``spec``."""
+
+    def __init__(
+        self,
+        task: str,
+        embodiment: str = "dexh13",
+        variant: str = "default",
+        image_size: int = 96,
+        control_hz: float = 10.0,
+        physics_hz: float = 500.0,
+        render: bool = True,
+        shadows: bool = False,
+    ):
+        self.task = get_task(task)
+        self.task.check_variant(variant)
+        if embodiment not in EMBODIMENTS:
+            raise InputError(f"unknown embodiment {embodiment!r}; expected one of {', '.join(EMBODIMENTS)}")
+        if control_hz <= 0 or physics_hz <= 0:
+            raise InputError(f"control_hz and physics_hz must be positive, got {control_hz} and {physics_hz}")
+        ratio = physics_hz / control_hz
+        if ratio < 1 or abs(ratio - round(ratio)) > 1e-9:
+            raise InputError(f"physics_hz / control_hz must be a whole number >= 1, got {physics_hz} / {control_hz}")
+        self.embodiment_name, self.variant, self.image_size = embodiment, variant, int(image_size)
+        self.embodiment = get_embodiment(embodiment)
+        self.substeps, self.timestep = round(ratio), 1.0 / physics_hz
+        self.rendering, self.shadows = render, shadows
+        self.time_limit_s = self.task.time_limit_s
+        self._xml: str | None = None
+        self._renderer: mujoco.Renderer | None = None
+        self.reset(protocol(task, 0, variant)[0])
+
+    def reset(self, spec: TrialSpec) -> dict:
+        """Build, place and settle the trial's initial state (the same for the same spec); the observation."""
+        if (spec.task, spec.variant) != (self.task.name, self.variant):
+            raise InputError(f"trial {spec} is not for this env ({self.task.name!r}, variant {self.variant!r})")
+        rng = np.random.default_rng(spec.seed)
+        scene = self.task.build(self.embodiment_name, self.variant, self.image_size, rng)
+        xml = scene.to_xml()
+        if xml != self._xml:
+            self.close()
+            self.model = scene.compile()
+            self.model.opt.timestep = self.timestep
+            self.hand = HandModel(self.model, self.embodiment_name, "right", HAND_PREFIX)
+            self._xml = xml
+        if self.rendering and self._renderer is None:
+            self._renderer = mujoco.Renderer(self.model, self.image_size, self.image_size)
+            self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = self.shadows
+            self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
+        self.data = mujoco.MjData(self.model)
+        self.spec = spec
+        self.info = self.task.reset(self.model, self.data, rng, spec.region)
+        self.instruction = self.task.instruction(self.info)
+        return self.observation()
+
+    def step(self, native) -> dict:
+        """One control step: command the hand, run the physics steps, update the task's monitor; the observation."""
+        self.hand.command(self.data, native)
+        mujoco.mj_step(self.model, self.data, nstep=self.substeps)
+        self.task.update(self.model, self.data, self.info)
+        return self.observation()
+
+    def render(self) -> np.ndarray | None:
+        """(S, S, 3) uint8 image of camera "main" now, or None without rendering."""
+        if self._renderer is None:
+            return None
+        self._renderer.update_scene(self.data, camera="main")
+        return self._renderer.render()
+
+    def observation(self) -> dict:
+        """image, state (108,) float32 JAAS of the hand read back from the simulator, state_mask (108,) bool,
+        native (D,) float32, instruction, time (s)."""
+        native = self.hand.read_native(self.data)
+        state, mask = self.embodiment.to_jaas(np.concatenate([native, np.zeros_like(native)]), hands=("right",))
+        return {
+            "image": self.render(),
+            "state": state,
+            "state_mask": mask,
+            "native": native.astype(np.float32),
+            "instruction": self.instruction,
+            "time": float(self.data.time),
+        }
+
+    def success(self) -> tuple[bool, str | None]:
+        """The task's success test now, with the reason when it fails."""
+        return self.task.success(self.model, self.data, self.info)
+
+    @property
+    def done(self) -> bool:
+        """Whether the trial's time limit is reached."""
+        return self.data.time >= self.time_limit_s - 1e-9
+
+    def object_pose(self, body: str) -> np.ndarray:
+        """(7,) world position + quaternion (w-first) of a body, e.g. info["target"]."""
+        return pose(self.model, self.data, body)
+
+    def close(self) -> None:
+        """Free the renderer (a later reset makes a new one)."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def __enter__(self) -> TaskEnv:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
