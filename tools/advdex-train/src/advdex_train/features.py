@@ -3,13 +3,13 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
 import torch
 
 from advdex_common.errors import InputError
+from advdex_common.files import write_atomic
 from advdex_common.policy import load_checkpoint
 from advdex_train.config import MixtureEntry
 from advdex_train.data import read_windows
@@ -56,7 +56,7 @@ def export_features(
         "store": meta[:, 0], "episode": meta[:, 1], "frame": meta[:, 2],
         "stores": np.array([s.store.url for s in mixture.sources]), "checkpoint": np.array(str(ckpt)),
     }  # fmt: skip
-    _write_atomic(target, lambda f: np.savez(f, **arrays))
+    write_atomic(target, lambda tmp: _with_file(tmp, lambda f: np.savez(f, **arrays)))
     return str(target)
 
 
@@ -119,7 +119,7 @@ def tsne_figure(path: str, out: str, *, seed: int, overwrite: bool) -> dict:
     ax.legend(markerscale=3, fontsize=8)
     ax.set_title(f"t-SNE of z_t: {caption(summary)}", fontsize=8)
     fig.tight_layout()
-    _write_atomic(target, lambda f: fig.savefig(f, format="png"))
+    write_atomic(target, lambda tmp: fig.savefig(tmp, format="png"))
     plt.close(fig)
     return summary
 
@@ -132,13 +132,6 @@ def caption(summary: dict) -> str:
     return f"silhouette {sil}, held-out probe balanced accuracy {probe}"
 
 
-def _write_atomic(target: Path, write) -> None:
-    """``write(file)`` into a temporary sibling, renamed onto ``target`` when complete."""
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = target.with_name(f".{target.name}.tmp-{os.getpid()}")
-    try:
-        with open(tmp, "wb") as f:
-            write(f)
-        os.replace(tmp, target)
-    finally:
-        tmp.unlink(missing_ok=True)
+def _with_file(path: Path, write) -> None:
+    with open(path, "wb") as f:  # numpy would add ".npz" to a path without it
+        write(f)

@@ -10,8 +10,9 @@ from rich.console import Console
 
 from advdex_common.cli import emit, fail, note, paths_from_args_or_stdin, run_cli, stderr
 from advdex_common.errors import InputError
+from advdex_common.files import check_new, write_json
 from hand_metrics import evaluate
-from hand_metrics.report import check_new, default_report_path, rich_table, write_json, write_markdown, write_plot
+from hand_metrics.report import default_report_path, rich_table, write_markdown, write_plot
 
 EXIT_INVALID = 3  # predictions with NaN / Inf, without --allow-invalid
 

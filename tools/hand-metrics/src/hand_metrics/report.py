@@ -2,15 +2,11 @@
 
 from __future__ import annotations
 
-import json
-import os
-import secrets
-from collections.abc import Callable
 from pathlib import Path
 
 from rich.table import Table
 
-from advdex_common.errors import InputError
+from advdex_common.files import write_atomic
 
 # (key, column title, format) of the tables; mm to 0.1 as in the paper, AUC to 0.001
 COLUMNS = (
@@ -34,28 +30,6 @@ def default_report_path(source: str) -> Path:
             break
     parent = Path(".") if "://" in source else Path(source.rstrip("/")).parent
     return parent / f"{name}.metrics.json"
-
-
-def check_new(path: Path | None, overwrite: bool) -> None:
-    """InputError if ``path`` exists and may not be overwritten."""
-    if path is not None and path.exists() and not overwrite:
-        raise InputError(f"{path} already exists (pass --overwrite to replace it)")
-
-
-def write_atomic(path: Path, write: Callable[[Path], None], overwrite: bool) -> Path:
-    """Call ``write(tmp)`` on a temporary sibling ``.<name>.tmp-<pid>-<random>``, then rename it to ``path``."""
-    check_new(path, overwrite)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}-{secrets.token_hex(4)}")
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-    return path
-
-
-def write_json(path: Path, payload, overwrite: bool) -> Path:
-    return write_atomic(path, lambda tmp: tmp.write_text(json.dumps(payload, indent=2) + "\n"), overwrite)
 
 
 def _cell(summary: dict, key: str, fmt: str, ci: bool) -> str:
