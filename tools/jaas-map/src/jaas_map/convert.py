@@ -4,15 +4,16 @@ from __future__ import annotations
 
 import glob
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from advdex_common.store import Episode, StoreWriter
 
 from advdex_common.cli import note, progress
 from advdex_common.embodiments import MappedHand, get_embodiment
 from advdex_common.errors import InputError
+from advdex_common.store import Episode, StoreWriter
 from jaas_map import __version__
 from jaas_map.readers.lerobot import is_lerobot_dir, read_lerobot
 from jaas_map.readers.mano import read_mano
@@ -124,7 +125,9 @@ def convert(inputs: list[str], out: str | None, options: ConvertOptions) -> str:
     resampled = 0
     with StoreWriter(out, embodiment=first.embodiment.name, fps=fps, frame=options.frame,
                      provenance=provenance, overwrite=options.overwrite) as writer:  # fmt: skip
-        for source in _with_progress(first, sources, paths, options):
+        converted = ((source, to_episode(source, options, n_points)) for source in sources)
+        for source, episode in _with_progress((first, to_episode(first, options, n_points)), _prefetched(converted),
+                                              paths, options):  # fmt: skip
             if options.fps is None and source.fps is not None and source.fps != fps:
                 raise InputError(f"{source.path}: fps {source.fps} differs from {fps} of {first.path}; pass --fps")
             if source.embodiment.name != first.embodiment.name:
@@ -132,13 +135,24 @@ def convert(inputs: list[str], out: str | None, options: ConvertOptions) -> str:
                     f"{source.path}: embodiment {source.embodiment.name} differs from {first.embodiment.name}"
                 )
             resampled += source.object_points is not None and len(source.object_points) != n_points
-            writer.add(to_episode(source, options, n_points))
+            writer.add(episode)
     if resampled:
         note(f"jaas-map: resampled the object points of {resampled} episodes to {n_points} points", quiet=options.quiet)
     return out
 
 
-def _with_progress(first: SourceEpisode, rest, paths: list[str], options: ConvertOptions):
+def _prefetched(items):
+    """The items of an iterator, each produced on a worker thread while the caller handles the one before: reading
+    and mapping the next input overlaps with compressing and writing the current one."""
+    items = iter(items)
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        pending = pool.submit(next, items, None)
+        while (item := pending.result()) is not None:
+            pending = pool.submit(next, items, None)
+            yield item
+
+
+def _with_progress(first, rest, paths: list[str], options: ConvertOptions):
     """The episodes, with a progress bar over the input files (one episode per file)."""
     yield first
     if options.source == "lerobot":
