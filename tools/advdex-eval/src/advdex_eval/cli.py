@@ -1,28 +1,150 @@
-"""The ``advdex-eval`` command. Not built yet: it only says what is coming (see docs/advdex-eval.md)."""
+"""The ``advdex-eval`` command: ``trials`` (task trials of a policy with success rates) and ``merge`` (shards of
+one evaluation into its summary). See docs/advdex-eval.md."""
 
 from __future__ import annotations
 
-import typer
+import json
+import re
+from pathlib import Path
+from typing import Annotated
 
-from advdex_common.cli import run_cli
+import typer
+from rich.console import Console
+
+from advdex_common.cli import emit, note, paths_from_args_or_stdin, run_cli, stderr
+from advdex_common.errors import InputError
+
+EMBODIMENTS = ("dexh13", "mano", "gripper")
+PHYSICS_HZ = 500.0
 
 app = typer.Typer(
     add_completion=False,
-    help=(
-        "Run MuJoCo DexH13 task trials with success rates, and generate the simulated human, DexH13 and gripper "
-        "demonstrations the policy learns from.\n\nNOT BUILT YET: this command is a placeholder; planned usage: "
-        "advdex-eval trials --policy scripted|CKPT ... ; "
-        "advdex-eval demos --embodiment human|dexh13|gripper --task T -n N --out DIR"
-    ),
+    pretty_exceptions_enable=False,
+    no_args_is_help=True,
+    help="MuJoCo task trials of a policy (DexH13, human hand, gripper) with success rates and Wilson intervals.",
 )
 
 
-@app.callback(invoke_without_command=True)
-def placeholder(ctx: typer.Context) -> None:
-    """Say that the tool is not built yet."""
-    if ctx.invoked_subcommand is None:
-        typer.echo(ctx.get_help(), err=True)
-        raise typer.Exit(2)
+def _policy_text(policy: str) -> str:
+    """``-``: one checkpoint directory from stdin (as advdex-train prints it)."""
+    if policy != "-":
+        return policy
+    paths = paths_from_args_or_stdin(["-"])
+    if len(paths) != 1:
+        raise InputError(f"--policy -: expected one checkpoint directory on stdin, got {len(paths)} lines")
+    return paths[0]
+
+
+def _default_out(label: str, embodiment: str, seed: int, shard: str | None) -> Path:
+    stem = re.sub(r"[^A-Za-z0-9_.-]+", "_", Path(label.rstrip("/")).name.replace(":", "-")) or "policy"
+    part = f"-shard{shard.replace('/', 'of')}" if shard else ""
+    return Path("eval") / f"{stem}-{embodiment}-seed{seed}{part}"
+
+
+def _report(summary: dict, path: Path, *, as_json: bool, markdown: Path | None, quiet: bool) -> None:
+    from advdex_eval.runner.results import markdown_table, rich_table, write_text
+
+    if markdown is not None:
+        write_text(markdown, markdown_table(summary))
+    if not quiet:
+        console = stderr if stderr.is_terminal else Console(stderr=True, width=160)
+        console.print(rich_table(summary))
+    if as_json:
+        print(json.dumps(summary), flush=True)
+    else:
+        emit(str(path))
+
+
+@app.command()
+def trials(
+    policy: Annotated[str, typer.Option(help="random, replay:STORE, a checkpoint directory, or - (one on stdin)")],
+    tasks: Annotated[str, typer.Option(help="task names (comma-separated) or a group: seen, human, all")] = "all",
+    embodiment: Annotated[str, typer.Option(help="dexh13, mano (the human hand) or gripper")] = "dexh13",
+    variant: Annotated[str, typer.Option(help="scene variant (advdex_eval.tasks.VARIANTS)")] = "default",
+    n_trials: Annotated[int | None, typer.Option("--trials", help="the first N of each task's 20 trials")] = None,
+    seed: Annotated[int, typer.Option(help="seed of the trials' initial configurations")] = 0,
+    workers: Annotated[int, typer.Option(min=1, help="worker processes")] = 1,
+    shard: Annotated[str | None, typer.Option(help="I/N: run every N-th trial starting at I (0-based)")] = None,
+    control_hz: Annotated[float, typer.Option(min=0.1, help="control rate (physics runs at 500 Hz)")] = 10.0,
+    replan: Annotated[int, typer.Option(min=1, help="chunk steps executed before the policy replans")] = 8,
+    image_size: Annotated[int, typer.Option(min=8, help="camera image side the policy sees (pixels)")] = 96,
+    video: Annotated[int, typer.Option(min=0, help="write the first N trials of each task as MP4 (GIF)")] = 0,
+    video_size: Annotated[int, typer.Option(min=16, help="video frame side (pixels)")] = 256,
+    out: Annotated[Path | None, typer.Option(help="results directory [eval/<policy>-<embodiment>-seed<S>]")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="print the summary JSON instead of its path")] = False,
+    markdown: Annotated[Path | None, typer.Option(help="also write the table as Markdown here")] = None,
+    trial_timeout: Annotated[float, typer.Option(min=1, help="seconds before a trial's worker counts as hung")] = 600,
+    time_limit: Annotated[
+        float | None, typer.Option(min=0.01, hidden=True, help="shorten every task's limit (tests)")
+    ] = None,
+    overwrite: Annotated[bool, typer.Option(help="replace existing results")] = False,
+    quiet: Annotated[bool, typer.Option(help="no progress or table on stderr")] = False,
+) -> None:
+    """Run each task's trials (4 workspace regions x 5 seeded configurations) and report success rates."""
+    from advdex_eval import tasks as task_registry
+    from advdex_eval.runner.plan import build_plan, parse_shard, select_tasks
+    from advdex_eval.runner.plan import shard as take_shard
+    from advdex_eval.runner.registry import PolicyContext, resolve_policy
+    from advdex_eval.runner.results import check_new
+    from advdex_eval.runner.run import evaluate
+    from advdex_eval.runner.workers import WorkerConfig, worker_threads
+
+    if embodiment not in EMBODIMENTS:
+        raise InputError(f"unknown embodiment {embodiment!r}; expected one of {', '.join(EMBODIMENTS)}")
+    if abs(PHYSICS_HZ / control_hz - round(PHYSICS_HZ / control_hz)) > 1e-9:
+        raise InputError(f"--control-hz {control_hz:g}: physics runs at {PHYSICS_HZ:g} Hz, so the control rate must "
+                         "divide it (e.g. 10, 20, 25, 50)")  # fmt: skip
+    if variant not in task_registry.VARIANTS:
+        raise InputError(f"unknown variant {variant!r}; expected one of {', '.join(task_registry.VARIANTS)}")
+    groups = {"seen": task_registry.SEEN_TASKS, "human": task_registry.HUMAN_ONLY_TASKS, "all": task_registry.TASKS}
+    names = select_tasks(tasks, list(task_registry.TASKS), groups)
+    spec = resolve_policy(_policy_text(policy))
+    plan = build_plan(names, n_trials, lambda t: task_registry.protocol(t, seed=seed, variant=variant))
+    i, n = parse_shard(shard)
+    mine = take_shard(plan, i, n)
+    shard = f"{i}/{n}" if shard else None
+    out = out or _default_out(spec.label, embodiment, seed, shard)
+    if markdown is not None:
+        check_new(markdown, overwrite)
+    settings = {"control_hz": control_hz, "physics_hz": PHYSICS_HZ, "replan": replan, "image_size": image_size,
+                "time_limit_s": time_limit}  # fmt: skip
+    run = {"policy": spec.label, "seed": seed, "embodiment": embodiment, "variant": variant,
+           "trials_per_task": len(plan) // len(names), "settings": settings}  # fmt: skip
+    context = PolicyContext(embodiment, tuple(names), control_hz, seed)
+    config = WorkerConfig(spec, context, embodiment=embodiment, variant=variant, image_size=image_size,
+                          control_hz=control_hz, physics_hz=PHYSICS_HZ, replan=replan, time_limit_s=time_limit,
+                          video=video, video_size=video_size, threads=worker_threads(workers))  # fmt: skip
+    note(f"{len(mine)} trials ({len(names)} tasks{f', shard {shard}' if shard else ''}) of {spec.label} on "
+         f"{embodiment}, {workers} worker(s) -> {out}", quiet=quiet)  # fmt: skip
+    outcome = evaluate(mine, run, names, config, out, workers=workers, timeout_s=trial_timeout, plan_size=len(plan),
+                       shard=shard, overwrite=overwrite, quiet=quiet)  # fmt: skip
+    if outcome.interrupted:
+        note(f"interrupted: {outcome.summary['n_done']} of {len(mine)} trials written to {outcome.path}")
+        raise typer.Exit(130)
+    _report(outcome.summary, outcome.path, as_json=as_json, markdown=markdown, quiet=quiet)
+
+
+@app.command()
+def merge(
+    out: Annotated[Path, typer.Option(help="the merged results directory")],
+    results: Annotated[list[str] | None, typer.Argument(help="result directories or summary.json files; stdin")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="print the summary JSON instead of its path")] = False,
+    markdown: Annotated[Path | None, typer.Option(help="also write the table as Markdown here")] = None,
+    overwrite: Annotated[bool, typer.Option(help="replace existing results")] = False,
+    quiet: Annotated[bool, typer.Option(help="no table or warnings on stderr")] = False,
+) -> None:
+    """Combine the shards of one evaluation (``trials --shard I/N``) into one trials.jsonl and summary."""
+    from advdex_eval.runner import results as r
+
+    for path in (out / r.TRIALS, out / r.SUMMARY, *([markdown] if markdown else [])):
+        r.check_new(path, overwrite)
+    summary, rows, warnings = r.merge(paths_from_args_or_stdin(results), out)
+    out.mkdir(parents=True, exist_ok=True)
+    r.write_text(out / r.TRIALS, r.jsonl(rows))
+    path = r.write_text(out / r.SUMMARY, json.dumps(summary, indent=2) + "\n")
+    for warning in warnings:
+        note(warning, quiet=quiet)
+    _report(summary, path, as_json=as_json, markdown=markdown, quiet=quiet)
 
 
 def main() -> None:

@@ -1,0 +1,134 @@
+"""advdex-eval's command line: shell-level runs on the real environment (results, video, Markdown, JSON; shards
+run apart and merged = the whole run, same seed = same trials across processes), bad input as one line with
+exit 2, and checkpoints that do not load."""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import subprocess
+import sys
+
+import pytest
+
+from advdex_eval.cli import main
+
+QUICK = "--policy random --tasks push_cube --trials 2 --image-size 32 --time-limit 1"
+TIMING = ("wall_s", "video")
+
+
+def run(command: str, cwd, timeout: float = 300) -> subprocess.CompletedProcess:
+    """A command line exactly as a user types it; fails the test on a non-zero exit."""
+    result = subprocess.run(["bash", "-o", "pipefail", "-c", command], cwd=cwd, capture_output=True, text=True,
+                            timeout=timeout)  # fmt: skip
+    assert result.returncode == 0, f"{command!r} failed ({result.returncode}):\n{result.stderr}"
+    return result
+
+
+def cli(monkeypatch, capsys, *args: str, stdin: str | None = None) -> tuple[int, str, str]:
+    """``advdex-eval ARGS`` in this process: (exit code, stdout, stderr)."""
+    monkeypatch.setattr(sys, "argv", ["advdex-eval", *args])
+    if stdin is not None:
+        monkeypatch.setattr(sys, "stdin", io.StringIO(stdin))
+    with pytest.raises(SystemExit) as exit_:
+        main()
+    out, err = capsys.readouterr()
+    return exit_.value.code, out, err
+
+
+def lines(path) -> list[dict]:
+    return [json.loads(line) for line in path.read_text().splitlines()]
+
+
+def without(record: dict, keys) -> dict:
+    return {k: v for k, v in record.items() if k not in keys}
+
+
+def test_trials_video_markdown_then_shards_merged_equal_the_whole_run(tmp_path):
+    result = run(f"advdex-eval trials {QUICK} --video 1 --video-size 64 --markdown r.md --out r", tmp_path)
+    assert result.stdout == "r/summary.json\n"
+    summary = json.loads((tmp_path / "r" / "summary.json").read_text())
+    assert summary["policy"] == "random" and summary["seed"] == 0 and summary["complete"]
+    task = summary["tasks"]["push_cube"]
+    assert (
+        task["n_trials"] == 2
+        and task["success_rate"] == 0.0
+        and task["ci95"] == pytest.approx([0.0, 0.65762], abs=1e-5)
+    )
+    records = lines(tmp_path / "r" / "trials.jsonl")
+    assert [(r["task"], r["trial"], r["region"], r["status"]) for r in records] == [("push_cube", k, 0, "failure")
+                                                                                   for k in range(2)]  # fmt: skip
+    assert (
+        records[0]["steps"] == 10
+        and records[0]["time"] == pytest.approx(1.0)
+        and "cm from the target" in records[0]["reason"]
+    )
+    assert records[0]["video"] == "videos/push_cube-00-r0.mp4" and "video" not in records[1]
+    import imageio.v3 as iio
+
+    video = iio.imread(tmp_path / "r" / records[0]["video"])
+    assert video.shape == (11, 64, 64, 3) and video.std() > 5  # the reset and 10 control steps, not blank
+    assert "| push_cube | 0/2 | 0.0% | [0.0%, 65.8%] | 0 |" in (tmp_path / "r.md").read_text()
+
+    shards = " & ".join(f"advdex-eval trials {QUICK} --shard {i}/2 --out s{i} --quiet" for i in range(2))
+    run(f"{shards} & wait", tmp_path)
+    result = run("ls -d s0 s1 | advdex-eval merge --out m --json --quiet", tmp_path)
+    merged = json.loads(result.stdout)
+    drop = ("shard", "merged_from", "wall_s")
+    assert without(merged, drop) == without(summary, drop)
+    assert [without(r, TIMING) for r in lines(tmp_path / "m" / "trials.jsonl")] == [without(r, TIMING) for r in records]
+
+
+def test_bad_names_and_values_are_one_line_listing_the_valid_ones(monkeypatch, capsys, tmp_path):
+    cases = [
+        (["--tasks", "push_cube,fly"], "unknown task 'fly' in --tasks; expected task names (grasp_single, "),
+        (["--tasks", "fly"], "or a group (seen, human, all)"),
+        (["--embodiment", "robot"], "unknown embodiment 'robot'; expected one of dexh13, mano, gripper"),
+        (["--variant", "dark"], "unknown variant 'dark'; expected one of default, unseen_objects"),
+        (["--policy", "smart"], "unknown policy 'smart' (no such name or checkpoint directory); expected random, "
+                                "replay:STORE, a checkpoint directory, - (a checkpoint directory on stdin)"),
+        (["--trials", "21"], "--trials must be in 1..20"),
+        (["--shard", "2/2"], "--shard 2/2: expected 0 <= I < N"),
+        (["--control-hz", "15"], "--control-hz 15: physics runs at 500 Hz, so the control rate must divide it"),
+        (["--variant", "unseen_objects", "--tasks", "push_cube"], "task 'push_cube' has no variant 'unseen_objects'"),
+    ]  # fmt: skip
+    for args, message in cases:
+        policy = [] if "--policy" in args else ["--policy", "random"]
+        code, out, err = cli(monkeypatch, capsys, "trials", *policy, *args, "--out", str(tmp_path / "x"))
+        assert code == 2 and out == "", args
+        assert err.count("\n") == 1 and err.startswith("error: ") and message in err, err
+    code, _, err = cli(monkeypatch, capsys, "trials", "--policy", "-", stdin="a\nb\n")
+    assert code == 2 and "expected one checkpoint directory on stdin, got 2 lines" in err
+    (tmp_path / "done").mkdir()
+    (tmp_path / "done" / "summary.json").write_text("{}")
+    code, _, err = cli(monkeypatch, capsys, "trials", "--policy", "random", "--out", str(tmp_path / "done"))
+    assert code == 2 and "summary.json already exists (pass --overwrite to replace it)" in err
+    code, _, err = cli(monkeypatch, capsys, "merge", str(tmp_path / "done"), "--out", str(tmp_path / "m"))
+    assert code == 2 and err.startswith("error: ") and "not a results directory of advdex-eval trials" in err
+
+
+def _checkpoint(root, jaas_version: int):
+    """A checkpoint directory whose manifest is right and whose config says ``jaas_version``."""
+    root.mkdir()
+    config = {"format": "advdex-checkpoint", "version": 1, "jaas_version": jaas_version, "policy": {}}
+    files = {"config.json": json.dumps(config), "model.safetensors": "x", "stats.json": "{}", "domains.json": "[]",
+             "metrics.jsonl": ""}  # fmt: skip
+    manifest = {}
+    for name, text in files.items():
+        (root / name).write_text(text)
+        manifest[name] = {"sha256": hashlib.sha256(text.encode()).hexdigest(), "bytes": len(text.encode())}
+    (root / "MANIFEST.json").write_text(json.dumps({"format": "advdex-checkpoint", "version": 1, "files": manifest}))
+    return root
+
+
+def test_checkpoints_that_do_not_load_are_one_line(monkeypatch, capsys, tmp_path):
+    future = _checkpoint(tmp_path / "future", jaas_version=2)
+    code, out, err = cli(monkeypatch, capsys, "trials", "--policy", "-", "--tasks", "push_cube", "--trials", "1",
+                         "--out", str(tmp_path / "r"), "--quiet", stdin=f"{future}\n")  # fmt: skip
+    assert code == 2 and out == "" and err == f"error: {future}: config.json has jaas_version 2, expected 1\n"
+    (future / "stats.json").write_text('{"changed": true}')
+    code, out, err = cli(monkeypatch, capsys, "trials", "--policy", str(future), "--tasks", "push_cube", "--trials",
+                         "1", "--out", str(tmp_path / "r"), "--quiet", "--overwrite")  # fmt: skip
+    assert code == 2 and err == f"error: {future}: stats.json does not match its sha256 in MANIFEST.json (changed " \
+                                "after saving)\n"  # fmt: skip

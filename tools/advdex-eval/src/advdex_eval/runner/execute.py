@@ -1,0 +1,88 @@
+"""One trial: reset the task, then ask the policy for a chunk and execute its first ``replan`` steps through
+the embodiment's ``from_jaas``, until the success test passes or the time runs out."""
+
+from __future__ import annotations
+
+import time
+import zlib
+from collections.abc import Callable
+
+import numpy as np
+
+from advdex_common import jaas
+from advdex_eval.runner.plan import Trial
+
+TIME_EPS = 1e-9
+
+
+def trial_seed(spec) -> int:
+    """The policy's seed for one trial, from the trial's seed, region and task (not from the run's order)."""
+    entropy = [int(spec.seed), int(spec.region), zlib.crc32(spec.task.encode())]
+    return int(np.random.SeedSequence(entropy).generate_state(1)[0])
+
+
+def trial_fields(trial: Trial) -> dict:
+    spec = trial.spec
+    return {"index": trial.index, "task": spec.task, "trial": trial.number, "region": int(spec.region),
+            "seed": int(spec.seed), "variant": spec.variant}  # fmt: skip
+
+
+def error_record(trial: Trial, reason: str, wall_s: float | None = None) -> dict:
+    """The record of a trial that did not finish: a crash, a hang, an exception."""
+    return {**trial_fields(trial), "status": "error", "success": False, "steps": None, "time": None,
+            "reason": reason, "wall_s": wall_s}  # fmt: skip
+
+
+def checked_action(action) -> tuple[np.ndarray, np.ndarray]:
+    """A policy's (chunk, mask) as ((H, 108) float, (H, 108) bool); ValueError naming what is wrong."""
+    chunk, mask = action
+    chunk = np.asarray(chunk, np.float64)
+    if chunk.ndim != 2 or chunk.shape[1] != jaas.JAAS_DIM or len(chunk) == 0:
+        raise ValueError(f"the policy's chunk has shape {chunk.shape}, expected (H, {jaas.JAAS_DIM}) with H >= 1")
+    mask = np.asarray(mask, bool)
+    if mask.shape not in ((jaas.JAAS_DIM,), chunk.shape):
+        raise ValueError(f"the policy's mask has shape {mask.shape}, expected ({jaas.JAAS_DIM},) or {chunk.shape}")
+    mask = np.broadcast_to(mask, chunk.shape)
+    if not np.isfinite(chunk[mask]).all():
+        raise ValueError("the policy's chunk has NaN or Inf in active slots")
+    if not mask[:, jaas.hand_slice("right")].any(axis=1).all():
+        raise ValueError("the policy's mask has no active slot of the right hand")
+    return chunk, mask
+
+
+def run_trial(env, policy, trial: Trial, *, replan: int, time_limit_s: float | None = None,
+              watch: Callable[[object], None] | None = None) -> dict:  # fmt: skip
+    """Run one trial on ``env`` (a TaskEnv); ``time_limit_s`` shortens the task's limit; ``watch(env)`` is called
+    after the reset and after every control step (to record a video). Returns the trial's record."""
+    start = time.perf_counter()
+    spec = trial.spec
+    observation = env.reset(spec)
+    if hasattr(policy, "reseed"):
+        policy.reseed(trial_seed(spec))
+    if hasattr(policy, "bind_env"):
+        policy.bind_env(env)
+    policy.reset(spec.task, observation["instruction"])
+    limit = env.time_limit_s if time_limit_s is None else min(time_limit_s, env.time_limit_s)
+    hand_dim = env.embodiment.native_dim
+    watch = watch or (lambda _: None)
+
+    def over() -> bool:
+        return env.done or observation["time"] >= limit - TIME_EPS
+
+    watch(env)
+    steps, success, reason = 0, False, None
+    while not (success or over()):
+        chunk, mask = checked_action(policy.act(observation))
+        native, _ = env.embodiment.from_jaas(chunk[:replan], mask[:replan])
+        for row in native:
+            observation = env.step(row[:hand_dim])
+            steps += 1
+            watch(env)
+            success, reason = env.success()
+            if success or over():
+                break
+    if not steps:
+        success, reason = env.success()
+    return {**trial_fields(trial), "status": "success" if success else "failure", "success": bool(success),
+            "steps": steps, "time": round(float(observation["time"]), 6), "reason": None if success else reason,
+            "wall_s": round(time.perf_counter() - start, 3)}  # fmt: skip

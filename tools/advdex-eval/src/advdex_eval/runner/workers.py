@@ -1,0 +1,264 @@
+"""Trials in worker processes, started with 'spawn' (MuJoCo's GL contexts and torch are not fork-safe). Each
+worker builds the policy once and one environment per task, reused across that task's trials. A trial that
+crashes its worker, or runs past the timeout (the worker is killed), is recorded as an error with the reason;
+the worker is replaced and the run goes on."""
+
+from __future__ import annotations
+
+import contextlib
+import importlib
+import multiprocessing as mp
+import os
+import signal
+import sys
+import threading
+import time
+import traceback
+from collections import deque
+from collections.abc import Iterator
+from dataclasses import dataclass
+from multiprocessing.connection import wait
+from pathlib import Path
+
+from advdex_common.errors import InputError
+from advdex_eval.runner.execute import error_record, run_trial
+from advdex_eval.runner.plan import Trial
+from advdex_eval.runner.registry import PolicyContext, PolicySpec, build_policy
+
+STARTUP_TIMEOUT_S = 300.0  # to import torch and load the policy
+# Ctrl-C and a scheduler's SIGTERM reach the whole process group: the parent handles them and stops the workers
+PARENT_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+@dataclass(frozen=True)
+class WorkerConfig:
+    """Everything a worker needs, picklable."""
+
+    policy: PolicySpec
+    context: PolicyContext
+    embodiment: str = "dexh13"
+    variant: str = "default"
+    image_size: int = 96
+    control_hz: float = 10.0
+    physics_hz: float = 500.0
+    replan: int = 8
+    time_limit_s: float | None = None  # shortens the tasks' limits (tests, smoke runs)
+    video: int = 0  # record the first N trials of each task
+    video_size: int = 256  # pixels, square
+    video_dir: str | None = None
+    env_target: str = "advdex_eval.env:TaskEnv"
+    threads: int = 1  # torch threads per worker
+
+
+class _Envs:
+    """The worker's environment: one at a time, rebuilt when the task changes."""
+
+    def __init__(self, config: WorkerConfig, render: bool):
+        module, _, name = config.env_target.partition(":")
+        self.factory = getattr(importlib.import_module(module), name)
+        self.config, self.render = config, render
+        self.task, self.env = None, None
+
+    def get(self, task: str):
+        if task != self.task:
+            self.close()
+            c = self.config
+            self.env = self.factory(task, embodiment=c.embodiment, variant=c.variant, image_size=c.image_size,
+                                    control_hz=c.control_hz, physics_hz=c.physics_hz, render=self.render)  # fmt: skip
+            self.task = task
+        return self.env
+
+    def close(self) -> None:
+        if self.env is not None:
+            self.env.close()
+        self.task, self.env = None, None
+
+
+def _one_line(err: BaseException) -> str:
+    return f"{type(err).__name__}: {' '.join(str(err).split())}"
+
+
+class _Recorder:
+    """One trial's video frames; a rendering failure stops the recording, not the trial."""
+
+    def __init__(self, camera):
+        self.camera, self.frames, self.error = camera, [], None
+
+    def __call__(self, env) -> None:
+        if self.error is None:
+            try:
+                self.frames.append(self.camera(env))
+            except Exception as err:
+                self.error = _one_line(err)
+
+
+def _run(envs: _Envs, policy, trial: Trial, config: WorkerConfig, camera) -> dict:
+    start = time.perf_counter()
+    recorder = _Recorder(camera) if camera is not None and trial.number < config.video else None
+    try:
+        record = run_trial(envs.get(trial.spec.task), policy, trial, replan=config.replan,
+                           time_limit_s=config.time_limit_s, watch=recorder)  # fmt: skip
+    except Exception as err:
+        envs.close()  # its state is unknown after an exception
+        return error_record(trial, _one_line(err), round(time.perf_counter() - start, 3))
+    if recorder is not None:
+        from advdex_eval.runner.video import write_video
+
+        stem = Path(config.video_dir) / f"{trial.spec.task}-{trial.number:02d}-r{trial.spec.region}"
+        try:
+            if recorder.error:
+                raise RuntimeError(recorder.error)
+            record["video"] = f"videos/{write_video(recorder.frames, stem, config.control_hz).name}"
+        except Exception as err:
+            record["video_error"] = recorder.error or _one_line(err)
+    return record
+
+
+def worker_main(conn, config: WorkerConfig) -> None:
+    """A worker's loop: build the policy, then run the trials it is sent until None or the pipe closes."""
+    for signum in PARENT_SIGNALS:
+        signal.signal(signum, signal.SIG_IGN)
+    try:
+        policy = build_policy(config.policy, config.context)
+        if "torch" in sys.modules:
+            sys.modules["torch"].set_num_threads(config.threads)
+        envs = _Envs(config, render=getattr(policy, "needs_image", True))
+        camera = None
+        if config.video and config.video_dir is not None:
+            from advdex_eval.runner.video import Camera
+
+            camera = Camera(config.video_size)
+    except InputError as err:
+        conn.send(("fatal", "input", str(err)))
+        return
+    except Exception:
+        conn.send(("fatal", "internal", traceback.format_exc()))
+        return
+    conn.send(("ready", None, None))
+    try:
+        while True:
+            try:
+                trial = conn.recv()
+            except EOFError:
+                return
+            if trial is None:
+                return
+            conn.send(("result", trial.index, _run(envs, policy, trial, config, camera)))
+    finally:
+        envs.close()
+        if camera is not None:
+            camera.close()
+
+
+def _exit_reason(code: int | None) -> str:
+    if code is not None and code < 0:
+        return f"signal {signal.Signals(-code).name}"
+    return f"exit code {code}"
+
+
+@contextlib.contextmanager
+def _signals_ignored():
+    """Start a child with the parent's signals ignored: an ignored signal stays ignored across exec, so a Ctrl-C
+    while the worker imports cannot kill it with a traceback (worker_main then ignores them for good)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {signum: signal.signal(signum, signal.SIG_IGN) for signum in PARENT_SIGNALS}
+    try:
+        yield
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+
+
+class _Worker:
+    def __init__(self, context, config: WorkerConfig):
+        self.conn, child = context.Pipe()
+        self.process = context.Process(target=worker_main, args=(child, config), daemon=True)
+        with _signals_ignored():
+            self.process.start()
+        child.close()
+        self.ready, self.trial, self.since = False, None, time.monotonic()
+
+    def send(self, trial: Trial) -> None:
+        self.conn.send(trial)
+        self.trial, self.since = trial, time.monotonic()
+
+    def stop(self) -> None:
+        """Ask an idle worker to finish; kill a busy one (hung, or its trial abandoned)."""
+        if self.trial is None and self.process.is_alive():
+            try:
+                self.conn.send(None)
+            except OSError:
+                pass
+            self.process.join(2.0)
+        if self.process.is_alive():
+            self.process.kill()
+        self.process.join()
+        self.conn.close()
+
+
+def run_pool(trials: list[Trial], config: WorkerConfig, workers: int, timeout_s: float) -> Iterator[dict]:
+    """Run ``trials`` on ``workers`` processes; yields each trial's record as it finishes (any order).
+
+    A policy that does not load is raised as InputError (bad input) or RuntimeError; so is a worker that dies
+    or hangs while starting. Closing the generator (or an exception such as KeyboardInterrupt) stops the
+    workers, killing those in the middle of a trial. Sets MUJOCO_GL=egl unless it is set, for the workers to
+    inherit: they render offscreen whatever the parent's ``__main__`` (re-imported by spawn) imports first."""
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    context = mp.get_context("spawn")
+    pending = deque(trials)
+    pool = [_Worker(context, config) for _ in range(min(workers, len(trials)))]
+    try:
+        while pending or any(w.trial is not None for w in pool):
+            for w in pool:
+                if w.ready and w.trial is None and pending:
+                    w.send(pending.popleft())
+            limits = [w.since + (timeout_s if w.ready else STARTUP_TIMEOUT_S) for w in pool
+                      if w.trial is not None or not w.ready]  # fmt: skip
+            wait([w.conn for w in pool] + [w.process.sentinel for w in pool],
+                 timeout=max(0.0, min(limits) - time.monotonic()) if limits else None)  # fmt: skip
+            for k, w in enumerate(pool):
+                record, replace = _check(w, timeout_s)
+                if record is not None:
+                    yield record
+                if replace:
+                    w.stop()
+                    pool[k] = _Worker(context, config)
+    finally:
+        for w in pool:
+            w.stop()
+
+
+def _check(w: _Worker, timeout_s: float) -> tuple[dict | None, bool]:
+    """What happened to one worker: (a finished or failed trial's record, whether to replace the worker)."""
+    if w.conn.poll():
+        try:
+            kind, detail, payload = w.conn.recv()
+        except (EOFError, OSError):
+            kind = "died"
+        if kind == "ready":
+            w.ready, w.since = True, time.monotonic()
+            return None, False
+        if kind == "result":
+            w.trial = None
+            return payload, False
+        if kind == "fatal":
+            raise InputError(payload) if detail == "input" else RuntimeError(f"a worker failed to start:\n{payload}")
+    elif w.process.is_alive():
+        limit = timeout_s if w.ready else STARTUP_TIMEOUT_S
+        if (w.ready and w.trial is None) or time.monotonic() - w.since <= limit:
+            return None, False
+        if not w.ready:
+            raise RuntimeError(f"a worker did not start (import and load the policy) within {STARTUP_TIMEOUT_S:.0f} s")
+        return error_record(w.trial, f"timed out after {timeout_s:g} s; the worker was killed", timeout_s), True
+    w.process.join()
+    if not w.ready:
+        raise RuntimeError(f"a worker exited while starting ({_exit_reason(w.process.exitcode)})")
+    reason = f"the worker crashed ({_exit_reason(w.process.exitcode)})"
+    return (error_record(w.trial, reason) if w.trial is not None else None), True
+
+
+def worker_threads(workers: int) -> int:
+    """Torch threads per worker: the cores shared out."""
+    return max(1, (os.cpu_count() or 1) // max(1, workers))
