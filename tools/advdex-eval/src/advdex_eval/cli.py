@@ -42,7 +42,8 @@ def _default_out(label: str, embodiment: str, seed: int, shard: str | None) -> P
 
 
 def _report(summary: dict, path: Path, *, as_json: bool, markdown: Path | None, quiet: bool) -> None:
-    from advdex_eval.runner.results import markdown_table, rich_table, write_text
+    from advdex_common.files import write_text
+    from advdex_eval.runner.results import markdown_table, rich_table
 
     if markdown is not None:
         write_text(markdown, markdown_table(summary))
@@ -81,11 +82,11 @@ def trials(
     quiet: Annotated[bool, typer.Option(help="no progress or table on stderr")] = False,
 ) -> None:
     """Run each task's trials (4 workspace regions x 5 seeded configurations) and report success rates."""
+    from advdex_common.files import check_new
     from advdex_eval import tasks as task_registry
     from advdex_eval.runner.plan import build_plan, parse_shard, select_tasks
     from advdex_eval.runner.plan import shard as take_shard
     from advdex_eval.runner.registry import PolicyContext, resolve_policy
-    from advdex_eval.runner.results import check_new
     from advdex_eval.runner.run import evaluate
     from advdex_eval.runner.workers import WorkerConfig, worker_threads
 

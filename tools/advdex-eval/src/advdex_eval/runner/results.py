@@ -8,12 +8,12 @@ import math
 import os
 import secrets
 import shutil
-from collections.abc import Callable
 from pathlib import Path
 
 from rich.table import Table
 
 from advdex_common.errors import InputError
+from advdex_common.files import check_new, write_text
 
 FORMAT, VERSION = "advdex-eval-trials", 1
 Z95 = 1.959964
@@ -91,26 +91,6 @@ def markdown_table(summary: dict) -> str:
     lines += ["| " + " | ".join(row) + " |" for row in rows[:-1]]
     lines.append("| " + " | ".join(f"**{cell}**" for cell in rows[-1]) + " |")
     return "\n".join(lines) + "\n"
-
-
-def check_new(path: Path, overwrite: bool) -> None:
-    if path.exists() and not overwrite:
-        raise InputError(f"{path} already exists (pass --overwrite to replace it)")
-
-
-def write_atomic(path: Path, write: Callable[[Path], None]) -> Path:
-    """``write(tmp)`` on a temporary sibling ``.<name>.tmp-<pid>-<random>``, then rename it to ``path``."""
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}-{secrets.token_hex(4)}")
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-    return path
-
-
-def write_text(path: Path, text: str) -> Path:
-    return write_atomic(path, lambda tmp: tmp.write_text(text))
 
 
 def jsonl(records: list[dict]) -> str:
