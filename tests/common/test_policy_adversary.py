@@ -15,15 +15,6 @@ from advdex_common.store import masked_stats
 DOMAINS = ["human_glove", "dexh13", "gripper"]
 
 
-@pytest.fixture(autouse=True, scope="module")
-def one_thread():
-    """Tiny models run faster on one thread, and a busy machine does not stall them."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
-
-
 @pytest.fixture(scope="module")
 def model() -> AdvDexPolicy:
     x = np.random.default_rng(0).normal(size=(20, 108)).astype(np.float32)

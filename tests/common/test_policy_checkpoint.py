@@ -27,15 +27,6 @@ DOMAINS = ["dexh13", "human_glove"]
 STEPS = 400
 
 
-@pytest.fixture(autouse=True, scope="module")
-def one_thread():
-    """Tiny models run faster on one thread, and a busy machine does not stall them."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
-
-
 def episode(k: int, rng: np.random.Generator, frames: int = 12) -> Episode:
     """A wrist (9 slots) moving along a smooth, episode-specific curve; noise images."""
     t = np.linspace(0, 1, frames)[:, None]

@@ -22,15 +22,6 @@ ABAR = cosine_alphas_cumprod(100)
 MU, SIGMA = 1.5, 0.5  # the Gaussian "data" of the sampler tests
 
 
-@pytest.fixture(autouse=True, scope="module")
-def one_thread():
-    """Tiny models run faster on one thread, and a busy machine does not stall them."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
-
-
 def test_cosine_schedule_matches_its_closed_form():
     def f(t):
         return math.cos((t / 100 + 0.008) / 1.008 * math.pi / 2) ** 2

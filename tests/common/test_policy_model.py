@@ -19,15 +19,6 @@ DOMAINS = ["human_glove", "dexh13"]
 HEADS = [("dit", "ddpm"), ("causal", "ddpm"), ("dit", "flow")]
 
 
-@pytest.fixture(autouse=True, scope="module")
-def one_thread():
-    """Tiny models run faster on one thread, and a busy machine does not stall them."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
-
-
 def make_stats(seed: int = 0) -> dict:
     """Right hand always observed, left wrist half the time, left fingers never."""
     rng = np.random.default_rng(seed)
