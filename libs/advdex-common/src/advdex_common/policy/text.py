@@ -65,6 +65,9 @@ class SentenceEncoder:
         if name != PACKAGE:
             raise InputError(f"text_model must be {PACKAGE!r} (the sentence encoder shipped offline), got {name!r}")
         self.name, self.version, self.dim = name, version(PACKAGE), dim
+        # load (once per process) when the model is built: importing transformers' model code after an EGL
+        # context exists (MuJoCo rendering in an evaluation worker) crashes the process
+        _load()
 
     def encode(self, instructions: list[str]) -> torch.Tensor:
         missing = sorted({s for s in instructions if s not in _CACHE})
