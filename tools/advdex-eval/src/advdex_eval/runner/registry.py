@@ -45,6 +45,7 @@ class PolicyEntry:
 POLICIES: dict[str, PolicyEntry] = {
     "random": PolicyEntry("advdex_eval.runner.policies:RandomPolicy", None, "random walks around the state (a floor)"),
     "replay": PolicyEntry("advdex_eval.runner.policies:ReplayPolicy", "STORE", "play back a demonstration of a store"),
+    "scripted": PolicyEntry("advdex_eval.planner:ScriptedPolicy", None, "the scripted planner, with privileged state"),
 }
 CHECKPOINT_TARGET = "advdex_eval.runner.policies:checkpoint_policy"
 

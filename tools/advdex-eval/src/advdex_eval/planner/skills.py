@@ -1,0 +1,141 @@
+"""The planner's skills, written once in JAAS for every embodiment: where to put the hand's grip (its pinch
+centre and axis, from ``grip.py``) relative to an object, and the moves of approach, pre-shape, grasp, lift,
+transport, release, retreat, push, press and tilt. A skill is a generator of row blocks (each (n, 54): the right
+hand's JAAS slots, one row per control step); between blocks it may look at the simulator again (closed loop)."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from advdex_common import jaas
+from advdex_common.embodiments.base import jaas_to_wrist
+from advdex_eval.planner.grip import Grip
+from advdex_eval.planner.motion import HandPose, interpolate
+from advdex_eval.tasks.base import pose
+from advdex_eval.tasks.objects import CATALOGUE
+
+Rows = Iterator[np.ndarray]
+DOWN = np.array([0.0, 0.0, -1.0])
+SPEED = 0.25  # m/s, the wrist's mean speed on long moves
+YAWS = np.radians(np.arange(0, 360, 15))
+CLEARANCE = 0.05  # m above whatever the hand passes over
+SQUEEZE = 0.04  # m: a grip closes to this much less than the object's width
+
+
+def rotation_about(axis: np.ndarray, angle: float) -> np.ndarray:
+    axis = np.asarray(axis, float) / np.linalg.norm(axis)
+    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    return np.eye(3) + np.sin(angle) * k + (1 - np.cos(angle)) * k @ k
+
+
+class Planner:
+    """One trial's planning state: the env (privileged simulator state), the embodiment's grip, the trial's
+    rng (timing and small noise) and the last commanded hand pose."""
+
+    def __init__(self, env, grip: Grip, rng: np.random.Generator, noise: float = 1.0):
+        self.env, self.grip, self.rng, self.noise = env, grip, rng, noise
+        self.hz = 1.0 / (env.substeps * env.timestep)
+        hand = np.asarray(env.observation()["state"], float)[jaas.hand_slice("right")]
+        rotation, position = jaas_to_wrist(hand)
+        self.pose = HandPose(rotation, position, hand[jaas.FINGER_JOINTS])
+
+    # ------------------------------------------------------------------ geometry
+
+    def points(self, body: str, key: str | None = None) -> np.ndarray:
+        """(N, 3) world surface points of object ``body`` (catalogue ``key``, default the body's name) now."""
+        p = pose(self.env.model, self.env.data, body)
+        return CATALOGUE[key or body].points @ Rotation.from_quat(p[3:], scalar_first=True).as_matrix().T + p[:3]
+
+    def hand_at(self, centre, yaw: float, aperture: float | None = None, turn: np.ndarray | None = None,
+                fingers: np.ndarray | None = None) -> HandPose:  # fmt: skip
+        """The hand pose putting the grip's centre at ``centre`` with its axis horizontal at ``yaw`` and its
+        approach pointing down, then turned by ``turn`` (a world rotation about the centre)."""
+        axis = np.array([np.cos(yaw), np.sin(yaw), 0.0])
+        world = np.stack([axis, np.cross(DOWN, axis), DOWN], axis=1)
+        if turn is not None:
+            world = turn @ world
+        rotation = world @ self.grip.frame().T
+        position = np.asarray(centre, float) - rotation @ self.grip.centre
+        if fingers is None:
+            fingers = self.pose.fingers if aperture is None else self.grip.posture(aperture)
+        return HandPose(rotation, position, fingers)
+
+    def comfort(self, yaw: float) -> float:
+        """How far the forearm (canonical +X) points forward (+x) at ``yaw``: lower is more natural."""
+        return float(self.hand_at(np.zeros(3), yaw).rotation[0, 0])
+
+    def grasp_of(self, points: np.ndarray, height: float | None = None) -> tuple[np.ndarray, float, float]:
+        """Where and how to pinch an object given its world points: (centre, yaw, width across the pinch). The
+        centre is at the middle of the object's height (at least 1.2 cm up, at most 3 cm under its top) or at
+        ``height``; the yaw makes the object narrowest across the pinch, then the forearm most natural."""
+        bottom, top = points[:, 2].min(), points[:, 2].max()
+        z = np.clip((bottom + top) / 2, bottom + 0.012, max(top - 0.03, bottom + 0.012)) if height is None else height
+        band = points[np.abs(points[:, 2] - z) < 0.015]
+        band = band if len(band) >= 10 else points
+        centre = np.array([*band[:, :2].mean(axis=0), z])
+        best = None
+        for yaw in YAWS:
+            u = np.array([np.cos(yaw), np.sin(yaw)])
+            across = band[:, :2] @ u
+            width = float(np.ptp(across))
+            if width + 0.008 > self.grip.max_aperture:
+                continue
+            middle = centre.copy()  # the middle of the extent across the pinch, the mean along the other way
+            middle[:2] += ((across.max() + across.min()) / 2 - centre[:2] @ u) * u
+            cost = width + 0.03 * self.comfort(yaw)
+            if best is None or cost < best[0]:
+                best = (cost, middle, float(yaw), width)
+        if best is None:
+            raise RuntimeError(f"the object is wider than the {self.grip.embodiment} grip opens")
+        return best[1], best[2], best[3]
+
+    # ------------------------------------------------------------------ moves
+
+    def jitter(self, scale: float = 0.002) -> np.ndarray:
+        return self.rng.normal(0.0, scale * self.noise, 3)
+
+    def go(self, target: HandPose, seconds: float | None = None) -> np.ndarray:
+        """Rows moving the hand to ``target`` in about ``seconds`` (default: from the distance), timing varied."""
+        if seconds is None:
+            seconds = max(0.6, np.linalg.norm(target.position - self.pose.position) / SPEED)
+        seconds *= 1.0 + self.noise * self.rng.uniform(-0.1, 0.2)
+        rows = interpolate(self.pose, target, round(seconds * self.hz))
+        self.pose = target
+        return rows
+
+    def hold(self, seconds: float) -> np.ndarray:
+        return self.go(self.pose, seconds)
+
+    # ------------------------------------------------------------------ skills
+
+    def pick(self, body: str, key: str | None = None, lift: float = 0.12, height: float | None = None) -> Rows:
+        """Approach from above with the grip pre-shaped, descend, close, lift ``lift`` metres."""
+        points = self.points(body, key)
+        centre, yaw, width = self.grasp_of(points, height)
+        opened = min(width + 0.035, self.grip.max_aperture)
+        above = centre + [0, 0, points[:, 2].max() - centre[2] + CLEARANCE]
+        self.yaw = yaw
+        yield self.go(self.hand_at(above + self.jitter(), yaw, opened))
+        yield self.go(self.hand_at(centre + self.jitter(0.001), yaw, opened), 0.8)
+        yield self.go(self.hand_at(centre, yaw, max(width - SQUEEZE, 0.0)), 0.6)
+        yield self.hold(0.3)
+        yield self.go(self.pose.but(position=self.pose.position + [0, 0, lift]), 0.9)
+
+    def place(self, body: str, xy, floor: float, over: float, key: str | None = None, drop: float = 0.015) -> Rows:
+        """Carry the held object over ``xy`` with its bottom ``over`` metres up, lower it until its bottom is
+        ``drop`` above ``floor``, open, retreat up."""
+        points, centre = self.points(body, key), self.grip_centre()
+        below = centre[2] - points[:, 2].min()  # from the object's bottom up to the grip centre
+        target = np.array([*(np.asarray(xy[:2]) + centre[:2] - points[:, :2].mean(0)), 0.0])
+        yield self.go(self.hand_at(target + [0, 0, max(over, points[:, 2].min()) + below] + self.jitter(), self.yaw))
+        yield self.go(self.hand_at(target + [0, 0, floor + drop + below], self.yaw), 0.9)
+        opened = min(self.grip.max_aperture, 0.09)
+        yield self.go(self.hand_at(target + [0, 0, floor + drop + below], self.yaw, opened), 0.5)
+        yield self.go(self.pose.but(position=self.pose.position + [0, 0, 0.12]), 0.8)
+
+    def grip_centre(self) -> np.ndarray:
+        """The grip centre of the last commanded pose, in the world."""
+        return self.pose.rotation @ self.grip.centre + self.pose.position
