@@ -1,29 +1,180 @@
 """One plan per task, composed of the skills: what to grasp, where to put it, how to push, press or pour.
-A plan is a generator of row blocks (skills.Planner); it reads the task's privileged ``info``."""
+A plan is a generator of row blocks (skills.Planner); it reads the task's privileged ``info`` and, between
+blocks, the simulator's state (closed loop: a push is corrected from where the cube went, a press goes down
+until the button is in)."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from advdex_eval.planner.skills import Planner, Rows
+from advdex_eval.planner.skills import Planner, Rows, rotation_about
+from advdex_eval.tasks.base import body_id
+
+UP = np.array([0.0, 0.0, 1.0])
+TALL = 0.08  # m: objects taller than this are grasped near their top, from above
+
+
+def grasp_height(p: Planner, body: str, key: str | None = None, below_top: float = 0.03) -> float | None:
+    """Tall objects (bottles, cups) are pinched ``below_top`` under their top, clear of the hand's palm."""
+    z = p.points(body, key)[:, 2]
+    return float(z.max() - below_top) if np.ptp(z) > TALL else None
 
 
 def pick_and_place(p: Planner, info: dict) -> Rows:
     """grasp_single, box_doll: the target into the receptacle."""
-    box = info["receptacle"]
-    yield from p.pick(info["target"], info["target_object"])
-    yield from p.place(info["target"], box["pos"], floor=0.0, over=box["height"] + 0.04, key=info["target_object"])
+    box, body, key = info["receptacle"], info["target"], info["target_object"]
+    yield from p.pick(body, key, height=grasp_height(p, body, key))
+    yield from p.place(body, box["pos"], floor=0.0, over=box["height"] + 0.04, key=key)
 
 
 def pick_all(p: Planner, info: dict) -> Rows:
     """grasp_multi: every target into the basket, one after another, each to its own spot along its length."""
     basket = info["receptacle"]
     long_axis = np.array([1.0, 0.0]) if basket["inner"][0] >= basket["inner"][1] else np.array([0.0, 1.0])
-    spots = np.linspace(-1, 1, len(info["targets"])) * (max(basket["inner"]) - 0.04)
+    spots = np.linspace(-1, 1, len(info["targets"])) * (max(basket["inner"]) - 0.045)
     for target, spot in zip(info["targets"], spots, strict=True):
-        yield from p.pick(target)
-        yield from p.place(target, np.asarray(basket["pos"][:2]) + spot * long_axis, floor=0.0,
-                           over=basket["height"] + 0.04)  # fmt: skip
+        yield from p.pick(target, height=grasp_height(p, target))
+        xy = np.asarray(basket["pos"][:2]) + spot * long_axis
+        yield from p.place(target, xy, floor=0.0, over=basket["height"] + 0.04)
 
 
-PLANS = {"grasp_single": pick_and_place, "box_doll": pick_and_place, "grasp_multi": pick_all}
+def stand_bottle(p: Planner, body: str, xy, floor: float, over: float) -> Rows:
+    """Pick the bottle near its top, carry it upright, set it down standing on ``floor`` at ``xy``, let go."""
+    yield from p.pick(body, height=grasp_height(p, body, below_top=0.035), lift=max(0.12, over + 0.02))
+    yield from p.place(body, xy, floor=floor, over=over, drop=0.004)
+    yield p.hold(1.5)
+
+
+def move_bottle(p: Planner, info: dict) -> Rows:
+    yield from stand_bottle(p, info["target"], info["area"]["pos"], floor=0.0, over=0.03)
+
+
+def stack_bottle(p: Planner, info: dict) -> Rows:
+    rack = info["rack"]
+    yield from stand_bottle(p, info["target"], rack["pos"], floor=rack["top"], over=rack["top"] + 0.05)
+
+
+def push_cube(p: Planner, info: dict, tries: int = 4) -> Rows:
+    """Closed grip behind the cube, lowered to its middle, pushed along the line to the target; corrected from
+    where the cube ended, up to ``tries`` pushes."""
+    body, goal = info["target"], np.asarray(info["goal"]["pos"][:2])
+    closed = p.grip.posture(0.0)
+    for _ in range(tries):
+        points = p.points(body)
+        cube, half = points[:, :2].mean(0), float(np.ptp(points[:, 0])) / 2
+        offset = goal - cube
+        if np.linalg.norm(offset) < 0.012:
+            break
+        direction = offset / np.linalg.norm(offset)
+        yaw = np.arctan2(direction[1], direction[0]) + np.pi / 2  # the pinch axis across the push
+        yaw = min((yaw, yaw + np.pi), key=p.comfort)
+        z = float(points[:, 2].min()) + 0.02
+        start = np.array([*(cube - direction * (half * np.sqrt(2) + 0.035)), z])
+        end = np.array([*(goal - direction * (half + 0.012)), z])
+        yield p.go(p.hand_at(start + [0, 0, 0.08], yaw, fingers=closed))
+        yield p.go(p.hand_at(start, yaw, fingers=closed), 0.7)
+        yield p.go(p.hand_at(end, yaw, fingers=closed), max(1.0, np.linalg.norm(end - start) / 0.12))
+        yield p.hold(0.3)
+        yield p.go(p.hand_at(start + [0, 0, 0.08], yaw, fingers=closed).but(
+            position=p.pose.position - np.r_[direction * 0.03, -0.08]), 0.7)  # fmt: skip
+
+
+def press_button(p: Planner, info: dict, step: float = 0.004) -> Rows:
+    """The closed grip over the cap, lowered step by step until the button is pressed in (90% of its travel)."""
+    button = info["button"]
+    model, data = p.env.model, p.env.data
+    joint = model.jnt_qposadr[model.joint(button["joint"]).id]
+    top = float(p.points(button["body"], info["target_object"])[:, 2].max())
+    cap = data.xpos[body_id(model, button["body"])]
+    yaw = min(np.radians(np.arange(0, 360, 30)), key=p.comfort)
+    closed = p.grip.posture(0.0)
+    centre = np.array([cap[0], cap[1], top + 0.06])
+    yield p.go(p.hand_at(centre, yaw, fingers=closed))
+    yield p.go(p.hand_at(centre - [0, 0, 0.05], yaw, fingers=closed), 0.8)
+    for _ in range(round(0.08 / step)):
+        if -data.qpos[joint] >= 0.9 * button["travel"]:
+            break
+        yield p.go(p.pose.but(position=p.pose.position - [0, 0, step]), 0.1)
+    yield p.hold(0.3)
+    yield p.go(p.pose.but(position=p.pose.position + [0, 0, 0.08]), 0.8)
+
+
+def pour_water(p: Planner, info: dict) -> Rows:
+    """Pinch the cup near its rim, lift it, turn the pinch to point at the bowl, carry the cup beside the bowl's
+    centre and tilt it about the horizontal axis across the pinch, so its mouth turns toward the bowl."""
+    bowl = np.asarray(info["bowl"]["pos"], float)
+    body = info["target"]
+    yield from p.pick(body, info["target_object"], height=grasp_height(p, body, info["target_object"], 0.025),
+                      lift=0.16)  # fmt: skip
+    cup = p.points(body, info["target_object"])[:, :2].mean(0)
+    toward = (bowl[:2] - cup) / np.linalg.norm(bowl[:2] - cup)
+    yaw = np.arctan2(toward[1], toward[0])
+    yaw = min((yaw, yaw + np.pi), key=p.comfort)
+    centre = p.grip_centre()
+    yield p.go(p.hand_at(centre, yaw), 0.8)  # a turn about the vertical through the grip, the cup with it
+    over = np.array([*(bowl[:2] - toward * 0.05), bowl[2] + info["bowl"]["height"] + 0.13])
+    yield p.go(p.hand_at(over, yaw))
+    axis = np.cross(UP, [*toward, 0.0])
+    for angle in (1.2, 2.3):
+        yield p.go(p.hand_at(over, yaw, turn=rotation_about(axis, angle)), 1.2)
+    yield p.hold(1.5)
+
+
+def stick_ends(p: Planner, body: str) -> tuple[np.ndarray, np.ndarray]:
+    """The two ends of a long thin object now (world), from its points' principal axis."""
+    points = p.points(body)
+    middle = points.mean(0)
+    axis = np.linalg.svd(points - middle, full_matrices=False)[2][0]
+    along = (points - middle) @ axis
+    return middle + along.min() * axis, middle + along.max() * axis
+
+
+def tool_use(p: Planner, info: dict, hold_back: float = 0.04) -> Rows:
+    """Pinch the stick ``hold_back`` from its rear end, lift it, turn it along the slot, put its front end at
+    the slot's entrance at the channel's height and push it through, correcting its line, until the bar is out
+    of the far end (the end the bar is nearer to)."""
+    model, data = p.env.model, p.env.data
+    slot, half = np.asarray(info["slot"]["pos"], float), float(info["slot"]["half_length"])
+    stick, bar = info["target"], body_id(model, info["goal_object"])
+    sign = 1.0 if data.xpos[bar][1] >= slot[1] else -1.0  # the bar leaves at the end sign * y
+    ends = stick_ends(p, stick)
+    rear, front = sorted(ends, key=lambda end: sign * end[1])
+    along = (front - rear) / np.linalg.norm(front - rear)
+    grasp = rear + along * hold_back
+    yaw = min((np.arctan2(along[1], along[0]) + s * np.pi / 2 for s in (1, -1)), key=p.comfort)
+    height = float(p.points(stick)[:, 2].min()) + 0.012
+    opened = min(0.05, p.grip.max_aperture)
+    yield p.go(p.hand_at([*grasp[:2], height + 0.07] + p.jitter(), yaw, opened))
+    yield p.go(p.hand_at([*grasp[:2], height], yaw, opened), 0.8)
+    yield p.go(p.hand_at([*grasp[:2], height], yaw, 0.0), 0.6)
+    yield p.hold(0.3)
+    # slide it on the table beyond the slot's entrance, turn it along sign * y there,
+    # bring it onto the slot's line, then push it in, low, correcting its line from the front end
+    entrance = np.array([slot[0], slot[1] - sign * (half + 0.015), 0.0])
+    rear, front = sorted(stick_ends(p, stick), key=lambda end: sign * end[1])
+    back = min(0.0, entrance[1] * sign - 0.03 - front[1] * sign) * sign
+    yield p.go(p.pose.but(position=p.pose.position + [0, back, 0]))
+    rear, front = sorted(stick_ends(p, stick), key=lambda end: sign * end[1])
+    yaw += np.arctan2(sign, 0.0) - np.arctan2(*(front - rear)[1::-1])
+    yield p.go(p.hand_at(p.grip_centre(), yaw), 1.0)
+    for depth in np.arange(-0.03, 2 * half + 0.15, 0.03):
+        if abs(data.xpos[bar][1] - slot[1]) >= half + 0.035:
+            break
+        front = max(stick_ends(p, stick), key=lambda end: sign * end[1])
+        aim = entrance + [0.0, sign * depth, 0.0]
+        step = [aim[0] - front[0], aim[1] - front[1] if depth < 0 else sign * 0.03, 0.0]
+        yield p.go(p.hand_at(p.grip_centre() + step, yaw), 0.9 if depth < 0 else 0.3)
+    yield p.hold(0.5)
+
+
+PLANS = {
+    "grasp_single": pick_and_place,
+    "box_doll": pick_and_place,
+    "grasp_multi": pick_all,
+    "move_bottle": move_bottle,
+    "stack_bottle": stack_bottle,
+    "push_cube": push_cube,
+    "press_button": press_button,
+    "pour_water": pour_water,
+    "tool_use": tool_use,
+}

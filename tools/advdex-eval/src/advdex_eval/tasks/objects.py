@@ -256,7 +256,8 @@ HOUSING = Thing(
 CAP = Thing("cap", "red button", (Part("cylinder", (0.015, 0.006)),), 0.01, _rgba(0.85, 0.1, 0.1))
 CAP_Z = 0.03 + BUTTON_TRAVEL + 0.001 + 0.006  # cap centre above the housing's bottom when up
 
-TUNNEL_HALF_LENGTH, TUNNEL_INNER = 0.12, 0.007  # inner half width = half height: 1.4 cm, narrower than a finger
+# 14 cm long, so that the 22 cm stick reaches through it; 1.4 cm wide and high, narrower than any finger
+TUNNEL_HALF_LENGTH, TUNNEL_INNER = 0.07, 0.007
 TUNNEL = Thing(
     "slot",
     "slot",

@@ -1,4 +1,4 @@
-"""tool_use: a metal bar lies in the middle of a slot, a covered channel 1.4 cm wide and high and 24 cm long,
+"""tool_use: a metal bar lies in the middle of a slot, a covered channel 1.4 cm wide and high and 14 cm long,
 narrower than any finger of the three hands; push it out with the 1 cm stick (the paper's Table 3, "Tool Use";
 human-only in training). Success: the bar entirely outside the slot, at either end."""
 
