@@ -13,6 +13,7 @@ from rich.console import Console
 
 from advdex_common.cli import emit, note, paths_from_args_or_stdin, run_cli, stderr
 from advdex_common.errors import InputError
+from advdex_eval.predict import predict_command
 
 EMBODIMENTS = ("dexh13", "mano", "gripper")
 PHYSICS_HZ = 500.0
@@ -146,6 +147,9 @@ def merge(
     for warning in warnings:
         note(warning, quiet=quiet)
     _report(summary, path, as_json=as_json, markdown=markdown, quiet=quiet)
+
+
+app.command("predict")(predict_command)  # advdex_eval/predict.py: a checkpoint's chunks over a store
 
 
 def main() -> None:

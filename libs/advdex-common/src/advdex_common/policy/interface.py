@@ -32,8 +32,9 @@ class CheckpointPolicy:
     """A Policy from a checkpoint directory (or an AdvDexPolicy already loaded).
 
     ``act`` samples one chunk with a generator reseeded to ``seed`` at every ``reset``, so an episode's
-    actions do not depend on the episodes before it. The mask is the state's mask within the slots the
-    training stats saw; the chunk is 0 outside it.
+    actions do not depend on the episodes before it; ``reseed(seed)`` (the runner's hook, before every trial)
+    changes that seed. The mask is the state's mask within the slots the training stats saw; the chunk is 0
+    outside it. ``act_batch`` is the same for B observations in one model call (``act`` is a batch of one).
     """
 
     def __init__(
@@ -54,32 +55,64 @@ class CheckpointPolicy:
         self.task: str | None = None
         self.instruction: str | None = None
 
+    def reseed(self, seed: int) -> None:
+        """Use ``seed`` from now on: the generator is reseeded to it here and at every ``reset``."""
+        self.seed = int(seed)
+        self.generator.manual_seed(self.seed)
+
     def reset(self, task: str, instruction: str) -> None:
         self.task, self.instruction = task, instruction
         self.generator.manual_seed(self.seed)
 
     def act(self, observation: Mapping) -> tuple[np.ndarray, np.ndarray]:
         image = np.asarray(observation["image"])
-        state = np.asarray(observation["state"], np.float32)
-        state_mask = np.asarray(observation["state_mask"])
         if image.dtype != np.uint8 or image.ndim != 3 or image.shape[-1] != 3:
             raise InputError(f"observation image must be (H, W, 3) uint8, got {image.shape} {image.dtype}")
-        if state.shape != (JAAS_DIM,) or state_mask.shape != (JAAS_DIM,) or state_mask.dtype != bool:
-            raise InputError(
-                f"observation state / state_mask must be ({JAAS_DIM},) float / bool, "
-                f"got {state.shape} / {state_mask.shape} {state_mask.dtype}"
-            )
         instruction = observation.get("instruction") or self.instruction
         if not isinstance(instruction, str):
             raise InputError("observation has no instruction and reset() was not given one")
-        to = dict(device=self.device)
-        mask = torch.from_numpy(state_mask).to(**to)[None]
-        chunk = self.model.sample(
-            torch.from_numpy(np.ascontiguousarray(image)).to(**to)[None],
+        chunks, masks = self.act_batch(
+            image[None], np.asarray(observation["state"])[None], np.asarray(observation["state_mask"])[None],
             [instruction],
-            torch.from_numpy(state).to(**to)[None],
+        )  # fmt: skip
+        return chunks[0], masks[0]
+
+    def act_batch(
+        self,
+        images: np.ndarray,
+        states: np.ndarray,
+        state_masks: np.ndarray,
+        instructions: list[str],
+        noise: np.ndarray | torch.Tensor | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """B observations in one model call: ``images`` (B, H, W, 3) uint8, ``states`` (B, 108) float,
+        ``state_masks`` (B, 108) bool, ``instructions`` B strings -> chunks (B, H, 108) float32 and their masks
+        (B, 108) bool. ``noise`` (B, H, 108): the sampler's starting noise (e.g. seeded per sample, so results do
+        not depend on how samples are batched); by default it is drawn from the policy's generator."""
+        images = np.asarray(images)
+        states = np.asarray(states, np.float32)
+        state_masks = np.asarray(state_masks)
+        b = len(images)
+        if images.dtype != np.uint8 or images.ndim != 4 or images.shape[-1] != 3:
+            raise InputError(f"observation images must be (B, H, W, 3) uint8, got {images.shape} {images.dtype}")
+        if states.shape != (b, JAAS_DIM) or state_masks.shape != (b, JAAS_DIM) or state_masks.dtype != bool:
+            raise InputError(
+                f"observation state / state_mask must be ({JAAS_DIM},) float / bool, "
+                f"got {states.shape[1:]} / {state_masks.shape[1:]} {state_masks.dtype}"
+            )
+        if len(instructions) != b or not all(isinstance(s, str) for s in instructions):
+            raise InputError(f"expected {b} instruction strings, got {len(instructions)}")
+        to = dict(device=self.device)
+        mask = torch.from_numpy(state_masks).to(**to)
+        if noise is not None:
+            noise = torch.as_tensor(noise, dtype=torch.float32).to(**to)
+        chunk = self.model.sample(
+            torch.from_numpy(np.ascontiguousarray(images)).to(**to),
+            list(instructions),
+            torch.from_numpy(states).to(**to),
             mask,
             generator=self.generator,
             steps=self.steps,
+            noise=noise,
         )
-        return chunk[0].cpu().numpy().astype(np.float32), self.model.action_mask(mask)[0].cpu().numpy()
+        return chunk.cpu().numpy().astype(np.float32), self.model.action_mask(mask).cpu().numpy()

@@ -112,12 +112,14 @@ class AdvDexPolicy(nn.Module):
         generator: torch.Generator | None = None,
         action_mask: torch.Tensor | None = None,
         steps: int | None = None,
+        noise: torch.Tensor | None = None,
     ) -> torch.Tensor:
         """A denormalised JAAS chunk (B, H, 108) per observation, 0 outside its mask. The noisy action tokens'
-        mask is ``action_mask`` (B, 108), by default the state's mask, within the slots the stats saw."""
+        mask is ``action_mask`` (B, 108), by default the state's mask, within the slots the stats saw.
+        ``noise`` (B, H, 108): the sampler's starting noise, instead of drawing it from ``generator``."""
         mask = self.action_mask(state_mask if action_mask is None else action_mask)
         z = self.encode(images, instructions)
-        return self.denoise(z, self.state_input(state, state_mask), mask, generator, steps)
+        return self.denoise(z, self.state_input(state, state_mask), mask, generator, steps, noise)
 
     def action_mask(self, mask: torch.Tensor) -> torch.Tensor:
         """The slots a chunk is predicted for: ``mask`` within the slots the stats saw."""
@@ -131,14 +133,21 @@ class AdvDexPolicy(nn.Module):
         mask: torch.Tensor,
         generator: torch.Generator | None = None,
         steps: int | None = None,
+        noise: torch.Tensor | None = None,
     ) -> torch.Tensor:
-        """The sampler alone, from z_t, ``state_input(...)`` and the (B, 108) action mask: noise -> DDIM or
-        Euler steps (with classifier-free guidance when cfg_scale != 1) -> the denormalised chunk."""
+        """The sampler alone, from z_t, ``state_input(...)`` and the (B, 108) action mask: noise (``noise``, or
+        drawn from ``generator``) -> DDIM or Euler steps (with classifier-free guidance when cfg_scale != 1) ->
+        the denormalised chunk."""
         cfg, steps = self.config, steps or self.config.sample_steps
         if cfg.objective == "ddpm" and not 1 <= steps <= cfg.train_timesteps:
             raise InputError(f"DDIM steps must be in 1..{cfg.train_timesteps} (train_timesteps), got {steps}")
         mask = mask[:, None].expand(-1, cfg.horizon, -1)
-        x = torch.randn(mask.shape, generator=generator, device=mask.device)
+        if noise is None:
+            x = torch.randn(mask.shape, generator=generator, device=mask.device)
+        elif tuple(noise.shape) != tuple(mask.shape):
+            raise InputError(f"noise must have shape {tuple(mask.shape)}, got {tuple(noise.shape)}")
+        else:
+            x = noise.to(device=mask.device, dtype=torch.float32)
         guided = cfg.cfg_scale != 1
         if guided:  # one batch of [conditional, unconditional]
             drop = torch.arange(2 * len(z), device=z.device) >= len(z)
