@@ -18,11 +18,13 @@ from advdex_eval.sim import HandModel, hand_spec
 
 # The fingertip sites on each side of the pinch; the first group is the thumb's side.
 OPPOSITION = {
-    "dexh13": (("thumb_tip",), ("index_tip", "middle_tip")),
-    "mano": (("thumb_tip",), ("index_tip", "middle_tip")),
+    "dexh13": (("thumb_tip",), ("index_tip", "middle_tip", "ring_tip")),
+    "mano": (("thumb_tip",), ("index_tip", "middle_tip", "ring_tip")),
     "gripper": (("finger_b_tip",), ("finger_a_tip",)),
 }
-APERTURES = np.linspace(0.0, 0.12, 13)  # metres between the two sides' tips, the grips solved for
+PALM_NORMAL = np.array([0.0, -1.0, 0.0])  # canonical wrist frame: the palm faces -Y (every embodiment's JAAS)
+APERTURES = np.linspace(0.0, 0.10, 11)
+WIDEST = 0.085  # m: the free solve's aperture (the widest objects are 8 cm); the others keep its centre and axis  # metres between the two sides' tips, the grips solved for
 
 
 @dataclass(frozen=True)
@@ -39,9 +41,14 @@ class Grip:
     axis: np.ndarray
     approach: np.ndarray
     open_fingers: np.ndarray  # the JAAS rest (flat hand, open jaw)
+    reach: float = 0.0  # m from the palm (the root body's geoms) to the centre along the approach
 
     def posture(self, aperture: float) -> np.ndarray:
-        """The 45 finger slots opening the grip ``aperture`` metres (interpolated; clamped to the solved range)."""
+        """The 45 finger slots opening the grip ``aperture`` metres (interpolated; clamped at the widest; below the
+        narrowest, extrapolated along the closing direction: a squeeze past contact, the joints' limits clip it)."""
+        if aperture < self.apertures[0]:
+            slope = (self.fingers[1] - self.fingers[0]) / (self.apertures[1] - self.apertures[0])
+            return self.fingers[0] + (aperture - self.apertures[0]) * slope
         return np.array([np.interp(aperture, self.apertures, self.fingers[:, k]) for k in range(45)])
 
     @property
@@ -57,6 +64,9 @@ class Grip:
 # the distal joint with the middle one); the thumb's nine slots are free.
 FINGER_LEVELS = (("mcp.z",), ("pip.z", "dip.z"))
 THUMB_SLOTS = tuple(f"thumb.{joint}.{axis}" for joint in ("cmc", "mcp", "ip") for axis in "xyz")
+CLEARANCE = 0.05  # m from the palm's underside to the grip centre: the half width of the widest objects + margin
+# The solve starts from two thumb postures, the lower cost kept: alongside the palm, and flexed across it
+THUMB_OPPOSED = {"thumb.cmc.y": -0.3, "thumb.cmc.z": 1.3, "thumb.mcp.y": -1.3, "thumb.ip.y": -1.0}
 THUMB_SEED = {"thumb.cmc.z": 0.5, "thumb.mcp.y": -0.5, "thumb.mcp.z": 0.2, "thumb.ip.y": -0.3, "thumb.ip.z": 0.2}
 
 
@@ -105,33 +115,68 @@ class _Posable:
         return tuple(self.data.site_xpos[ids].mean(axis=0) for ids in self.sides)
 
 
+def _palm_depth(hand: _Posable, direction: np.ndarray = PALM_NORMAL) -> float:
+    """How far the root body's (the palm's) collision geoms reach along ``direction`` at rest, from the
+    canonical wrist: what a grip centre must clear to hold an object under the palm."""
+    model, data = hand.model, hand.data
+    hand.tips(np.zeros(45))
+    root = hand.hand.root
+    depth = 0.0
+    for g in np.where((model.geom_bodyid == root) & (model.geom_contype | model.geom_conaffinity).astype(bool))[0]:
+        n = data.geom_xmat[g].reshape(3, 3).T @ direction  # the direction in the geom's frame
+        size, kind = model.geom_size[g], model.geom_type[g]
+        if kind == mujoco.mjtGeom.mjGEOM_BOX:
+            reach = np.abs(n) @ size
+        elif kind in (mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_CYLINDER):
+            reach = abs(n[2]) * size[1] + size[0]
+        elif kind == mujoco.mjtGeom.mjGEOM_SPHERE:
+            reach = size[0]
+        else:
+            reach = model.geom_rbound[g]
+        depth = max(depth, float(data.geom_xpos[g] @ direction + reach))
+    return depth
+
+
 @functools.cache
 def grip(embodiment: str) -> Grip:
-    """The embodiment's pinch grip (solved once per process, deterministic)."""
+    """The embodiment's grip (solved once per process, deterministic): the thumb's side opposes the fingers'
+    side across the palm, the axis parallel to the palm, the centre straight under it and deep enough that an
+    object as wide as the grip clears the palm."""
     hand = _Posable(embodiment)
     matrix, lower, upper, seed = _synergy()
+    depth = _palm_depth(hand) + CLEARANCE
 
-    def solve(width: float, start: np.ndarray, keep: tuple | None) -> np.ndarray:
+    def solve(width: float, start: np.ndarray, keep: tuple | None):
         def residuals(v):
             t, f = hand.tips(matrix @ v)
-            r = [[10 * (np.linalg.norm(t - f) - width)], 0.02 * (v - seed)]
+            d = f - t
+            a = d / max(np.linalg.norm(d), 1e-9)
+            c = (t + f) / 2
+            below = c - (c @ a) * a  # the approach (wrist -> centre, across the axis) should be the palm normal
+            r = [[10 * (np.linalg.norm(d) - width), 2 * PALM_NORMAL @ a, 10 * max(depth - c @ PALM_NORMAL, 0.0)],
+                 20 * (below - (below @ PALM_NORMAL) * PALM_NORMAL), 0.02 * (v - seed)]  # fmt: skip
             if keep is not None:
                 centre, axis = keep
-                d = f - t
-                r += [10 * ((t + f) / 2 - centre), 0.5 * np.cross(d / max(np.linalg.norm(d), 1e-9), axis)]
+                r += [10 * (c - centre), 0.5 * np.cross(a, axis)]
             return np.concatenate(r)
 
-        return least_squares(residuals, start, bounds=(lower, upper), diff_step=1e-3, method="dogbox").x
+        return least_squares(residuals, start, bounds=(lower, upper), diff_step=1e-3, method="dogbox")
 
-    widest = solve(APERTURES[-1], seed, None)
+    opposed = seed.copy()
+    for k, slot in enumerate(THUMB_SLOTS):
+        opposed[len(FINGER_LEVELS) + k] = THUMB_OPPOSED.get(slot, 0.0)
+    starts = (seed, np.clip(opposed, lower, upper))
+    widest = min((solve(WIDEST, s, None) for s in starts), key=lambda result: result.cost).x
     t, f = hand.tips(matrix @ widest)
     centre, axis = (t + f) / 2, (f - t) / np.linalg.norm(f - t)
     postures, reached, v = [], [], widest
     for width in APERTURES[::-1]:
-        v = solve(width, v, (centre, axis))
+        v = solve(width, v, (centre, axis)).x
         t, f = hand.tips(matrix @ v)
         postures.append(matrix @ v)
         reached.append(np.linalg.norm(f - t))
     approach = centre - axis * (centre @ axis)
-    return Grip(embodiment, np.array(reached[::-1]), np.array(postures[::-1]), centre, axis,
-                approach / np.linalg.norm(approach), np.zeros(45))  # fmt: skip
+    approach /= np.linalg.norm(approach)
+    reach = float(centre @ approach) - _palm_depth(hand, approach)
+    return Grip(embodiment, np.array(reached[::-1]), np.array(postures[::-1]), centre, axis, approach,
+                np.zeros(45), reach)  # fmt: skip

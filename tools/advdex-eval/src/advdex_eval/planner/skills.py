@@ -22,6 +22,7 @@ DOWN = np.array([0.0, 0.0, -1.0])
 SPEED = 0.25  # m/s, the wrist's mean speed on long moves
 YAWS = np.radians(np.arange(0, 360, 15))
 CLEARANCE = 0.05  # m above whatever the hand passes over
+PALM_GAP = 0.01  # m the palm keeps above an object's top when grasping
 SQUEEZE = 0.04  # m: a grip closes to this much less than the object's width
 
 
@@ -72,7 +73,11 @@ class Planner:
         centre is at the middle of the object's height (at least 1.2 cm up, at most 3 cm under its top) or at
         ``height``; the yaw makes the object narrowest across the pinch, then the forearm most natural."""
         bottom, top = points[:, 2].min(), points[:, 2].max()
-        z = np.clip((bottom + top) / 2, bottom + 0.012, max(top - 0.03, bottom + 0.012)) if height is None else height
+        if height is None:
+            z = np.clip((bottom + top) / 2, bottom + 0.012, max(top - 0.03, bottom + 0.012))
+            z = min(max(z, top - self.grip.reach + PALM_GAP), top - 0.01)  # the palm stays above the top
+        else:
+            z = height
         band = points[np.abs(points[:, 2] - z) < 0.015]
         band = band if len(band) >= 10 else points
         centre = np.array([*band[:, :2].mean(axis=0), z])
@@ -81,7 +86,7 @@ class Planner:
             u = np.array([np.cos(yaw), np.sin(yaw)])
             across = band[:, :2] @ u
             width = float(np.ptp(across))
-            if width + 0.008 > self.grip.max_aperture:
+            if width + 0.005 > self.grip.max_aperture:
                 continue
             middle = centre.copy()  # the middle of the extent across the pinch, the mean along the other way
             middle[:2] += ((across.max() + across.min()) / 2 - centre[:2] @ u) * u
@@ -115,12 +120,12 @@ class Planner:
         """Approach from above with the grip pre-shaped, descend, close, lift ``lift`` metres."""
         points = self.points(body, key)
         centre, yaw, width = self.grasp_of(points, height)
-        opened = min(width + 0.035, self.grip.max_aperture)
         above = centre + [0, 0, points[:, 2].max() - centre[2] + CLEARANCE]
         self.yaw = yaw
-        yield self.go(self.hand_at(above + self.jitter(), yaw, opened))
-        yield self.go(self.hand_at(centre + self.jitter(0.001), yaw, opened), 0.8)
-        yield self.go(self.hand_at(centre, yaw, max(width - SQUEEZE, 0.0)), 0.6)
+        opened = self.grip.posture(min(width + 0.035, self.grip.max_aperture))
+        yield self.go(self.hand_at(above + self.jitter(), yaw, fingers=opened))
+        yield self.go(self.hand_at(centre + self.jitter(0.001), yaw, fingers=opened), 0.8)
+        yield self.go(self.hand_at(centre, yaw, width - SQUEEZE), 0.5)
         yield self.hold(0.3)
         yield self.go(self.pose.but(position=self.pose.position + [0, 0, lift]), 0.9)
 
@@ -132,8 +137,9 @@ class Planner:
         target = np.array([*(np.asarray(xy[:2]) + centre[:2] - points[:, :2].mean(0)), 0.0])
         yield self.go(self.hand_at(target + [0, 0, max(over, points[:, 2].min()) + below] + self.jitter(), self.yaw))
         yield self.go(self.hand_at(target + [0, 0, floor + drop + below], self.yaw), 0.9)
-        opened = min(self.grip.max_aperture, 0.09)
-        yield self.go(self.hand_at(target + [0, 0, floor + drop + below], self.yaw, opened), 0.5)
+        yield self.go(
+            self.hand_at(target + [0, 0, floor + drop + below], self.yaw, fingers=self.grip.open_fingers), 0.5
+        )
         yield self.go(self.pose.but(position=self.pose.position + [0, 0, 0.12]), 0.8)
 
     def grip_centre(self) -> np.ndarray:
