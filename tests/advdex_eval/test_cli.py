@@ -87,7 +87,7 @@ def test_bad_names_and_values_are_one_line_listing_the_valid_ones(monkeypatch, c
         (["--embodiment", "robot"], "unknown embodiment 'robot'; expected one of dexh13, mano, gripper"),
         (["--variant", "dark"], "unknown variant 'dark'; expected one of default, unseen_objects"),
         (["--policy", "smart"], "unknown policy 'smart' (no such name or checkpoint directory); expected random, "
-                                "replay:STORE, a checkpoint directory, - (a checkpoint directory on stdin)"),
+                                "replay:STORE, scripted, a checkpoint directory, - (a checkpoint directory on stdin)"),
         (["--trials", "21"], "--trials must be in 1..20"),
         (["--shard", "2/2"], "--shard 2/2: expected 0 <= I < N"),
         (["--control-hz", "15"], "--control-hz 15: physics runs at 500 Hz, so the control rate must divide it"),
