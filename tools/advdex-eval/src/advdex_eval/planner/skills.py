@@ -23,7 +23,8 @@ SPEED = 0.25  # m/s, the wrist's mean speed on long moves
 YAWS = np.radians(np.arange(0, 360, 15))
 CLEARANCE = 0.05  # m above whatever the hand passes over
 PALM_GAP = 0.01  # m the palm keeps above an object's top when grasping
-SQUEEZE = 0.04  # m: a grip closes to this much less than the object's width
+CARRY_SPEED = 0.15  # m/s, the wrist's mean speed carrying an object
+SQUEEZE = 0.07  # m: a grip closes to this much less than the object's width
 
 
 def rotation_about(axis: np.ndarray, angle: float) -> np.ndarray:
@@ -116,30 +117,58 @@ class Planner:
 
     # ------------------------------------------------------------------ skills
 
-    def pick(self, body: str, key: str | None = None, lift: float = 0.12, height: float | None = None) -> Rows:
-        """Approach from above with the grip pre-shaped, descend, close, lift ``lift`` metres."""
-        points = self.points(body, key)
-        centre, yaw, width = self.grasp_of(points, height)
-        above = centre + [0, 0, points[:, 2].max() - centre[2] + CLEARANCE]
-        self.yaw = yaw
-        opened = self.grip.posture(min(width + 0.035, self.grip.max_aperture))
-        yield self.go(self.hand_at(above + self.jitter(), yaw, fingers=opened))
-        yield self.go(self.hand_at(centre + self.jitter(0.001), yaw, fingers=opened), 0.8)
-        yield self.go(self.hand_at(centre, yaw, width - SQUEEZE), 0.5)
-        yield self.hold(0.3)
-        yield self.go(self.pose.but(position=self.pose.position + [0, 0, lift]), 0.9)
+    def pick(self, body: str, key: str | None = None, lift: float = 0.12, height: float | None = None,
+             tries: int = 3) -> Rows:  # fmt: skip
+        """Approach from above with the grip pre-shaped, descend, close, lift ``lift`` metres; when the object
+        did not come up with the hand (closed loop: it slipped or was pushed), open, back off and grasp again
+        from where it lies, up to ``tries`` times."""
+        self.picked = (body, key, lift, height)
+        for attempt in range(tries):
+            points = self.points(body, key)
+            bottom = float(points[:, 2].min())
+            centre, yaw, width = self.grasp_of(points, height)
+            above = centre + [0, 0, points[:, 2].max() - centre[2] + CLEARANCE]
+            self.yaw = yaw
+            opened = self.grip.posture(min(width + 0.035, self.grip.max_aperture))
+            if attempt:
+                yield self.go(self.pose.but(fingers=self.grip.open_fingers), 0.4)
+                yield self.go(self.pose.but(position=self.pose.position + [0, 0, 0.06]), 0.5)
+            yield self.go(self.hand_at(above + self.jitter(), yaw, fingers=opened))
+            yield self.go(self.hand_at(centre + self.jitter(0.001), yaw, fingers=opened), 0.8)
+            yield self.go(self.hand_at(centre, yaw, width - SQUEEZE), 0.5)
+            yield self.hold(0.3)
+            yield self.go(self.pose.but(position=self.pose.position + [0, 0, lift]), 1.2)
+            if self.points(body, key)[:, 2].min() > bottom + 0.5 * lift or not self.on_table(body, key):
+                return
 
-    def place(self, body: str, xy, floor: float, over: float, key: str | None = None, drop: float = 0.015) -> Rows:
-        """Carry the held object over ``xy`` with its bottom ``over`` metres up, lower it until its bottom is
-        ``drop`` above ``floor``, open, retreat up."""
-        points, centre = self.points(body, key), self.grip_centre()
-        below = centre[2] - points[:, 2].min()  # from the object's bottom up to the grip centre
-        target = np.array([*(np.asarray(xy[:2]) + centre[:2] - points[:, :2].mean(0)), 0.0])
-        yield self.go(self.hand_at(target + [0, 0, max(over, points[:, 2].min()) + below] + self.jitter(), self.yaw))
+    def on_table(self, body: str, key: str | None = None) -> bool:
+        """Whether the object is still on the table (within it and not fallen off), i.e. worth grasping."""
+        points = self.points(body, key)
+        return bool(points[:, 2].min() > -0.05 and np.all(np.abs(points[:, :2].mean(0) - [0.12, 0.0]) < [0.40, 0.34]))
+
+    def holding(self, body: str, key: str | None = None) -> bool:
+        """Whether the object hangs in the grip: near the grip centre and off what it rested on."""
+        points = self.points(body, key)
+        return bool(np.linalg.norm(points - self.grip_centre(), axis=1).min() < 0.04 and points[:, 2].min() > 0.01)
+
+    def place(self, body: str, xy, floor: float, over: float, key: str | None = None, drop: float = 0.015,
+              tries: int = 3) -> Rows:  # fmt: skip
+        """Carry the held object over ``xy`` with its bottom ``over`` metres up (slowly: the grip is only as
+        strong as the hand), lower it until its bottom is ``drop`` above ``floor``, open, retreat up. An object
+        dropped on the way is picked again (as the last ``pick`` did) and carried again, up to ``tries``."""
+        for _ in range(tries):
+            points, centre = self.points(body, key), self.grip_centre()
+            below = centre[2] - points[:, 2].min()  # from the object's bottom up to the grip centre
+            target = np.array([*(np.asarray(xy[:2]) + centre[:2] - points[:, :2].mean(0)), 0.0])
+            carry = self.hand_at(target + [0, 0, max(over, points[:, 2].min()) + below] + self.jitter(), self.yaw)
+            yield self.go(carry, max(1.0, np.linalg.norm(carry.position - self.pose.position) / CARRY_SPEED))
+            if self.holding(body, key) or not self.on_table(body, key) or not hasattr(self, "picked"):
+                break
+            picked_body, picked_key, lift, height = self.picked
+            yield from self.pick(body, key, lift, height if picked_body == body else None)
         yield self.go(self.hand_at(target + [0, 0, floor + drop + below], self.yaw), 0.9)
-        yield self.go(
-            self.hand_at(target + [0, 0, floor + drop + below], self.yaw, fingers=self.grip.open_fingers), 0.5
-        )
+        opened = self.hand_at(target + [0, 0, floor + drop + below], self.yaw, fingers=self.grip.open_fingers)
+        yield self.go(opened, 0.5)
         yield self.go(self.pose.but(position=self.pose.position + [0, 0, 0.12]), 0.8)
 
     def grip_centre(self) -> np.ndarray:
