@@ -9,6 +9,7 @@ import numpy as np
 
 from advdex_eval.planner.skills import Planner, Rows, rotation_about
 from advdex_eval.tasks.base import body_id
+from advdex_eval.tasks.grasp_single import in_receptacle
 
 UP = np.array([0.0, 0.0, 1.0])
 TALL = 0.08  # m: objects taller than this are grasped near their top, from above
@@ -20,22 +21,40 @@ def grasp_height(p: Planner, body: str, key: str | None = None, below_top: float
     return float(z.max() - below_top) if np.ptp(z) > TALL else None
 
 
+def in_box(p: Planner, body: str, box: dict) -> bool:
+    """Whether ``body`` is inside the open box ``box`` (an info "receptacle") now."""
+    return in_receptacle(p.env.model, p.env.data, body, body, box)[0]
+
+
+def on_table(p: Planner, body: str) -> bool:
+    return bool(p.points(body)[:, 2].min() > -0.01)
+
+
+def pick_into(p: Planner, targets: list[str], box: dict, keys: list[str] | None = None, rounds: int = 3) -> Rows:
+    """Every target into the open box, one after another, each to its own spot along the box's length; the
+    ones not in the box afterwards (dropped, knocked out) are picked again from where they are, ``rounds`` times
+    at most."""
+    keys = keys or targets
+    long_axis = np.array([1.0, 0.0]) if box["inner"][0] >= box["inner"][1] else np.array([0.0, 1.0])
+    spots = np.linspace(-1, 1, len(targets)) * (max(box["inner"]) - 0.045) if len(targets) > 1 else [0.0]
+    for _ in range(rounds):
+        todo = [(t, k, s) for t, k, s in zip(targets, keys, spots, strict=True) if not in_box(p, t, box)]
+        for target, key, spot in todo:
+            if not on_table(p, target):
+                continue
+            yield from p.pick(target, key, height=grasp_height(p, target, key))
+            xy = np.asarray(box["pos"][:2]) + spot * long_axis
+            yield from p.place(target, xy, floor=0.0, over=box["height"] + 0.04, key=key)
+
+
 def pick_and_place(p: Planner, info: dict) -> Rows:
     """grasp_single, box_doll: the target into the receptacle."""
-    box, body, key = info["receptacle"], info["target"], info["target_object"]
-    yield from p.pick(body, key, height=grasp_height(p, body, key))
-    yield from p.place(body, box["pos"], floor=0.0, over=box["height"] + 0.04, key=key)
+    yield from pick_into(p, [info["target"]], info["receptacle"], [info["target_object"]])
 
 
 def pick_all(p: Planner, info: dict) -> Rows:
-    """grasp_multi: every target into the basket, one after another, each to its own spot along its length."""
-    basket = info["receptacle"]
-    long_axis = np.array([1.0, 0.0]) if basket["inner"][0] >= basket["inner"][1] else np.array([0.0, 1.0])
-    spots = np.linspace(-1, 1, len(info["targets"])) * (max(basket["inner"]) - 0.045)
-    for target, spot in zip(info["targets"], spots, strict=True):
-        yield from p.pick(target, height=grasp_height(p, target))
-        xy = np.asarray(basket["pos"][:2]) + spot * long_axis
-        yield from p.place(target, xy, floor=0.0, over=basket["height"] + 0.04)
+    """grasp_multi: every target into the basket."""
+    yield from pick_into(p, info["targets"], info["receptacle"])
 
 
 def stand_bottle(p: Planner, body: str, xy, floor: float, over: float) -> Rows:
