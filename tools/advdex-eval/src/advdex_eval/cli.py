@@ -13,6 +13,7 @@ from rich.console import Console
 
 from advdex_common.cli import emit, note, paths_from_args_or_stdin, run_cli, stderr
 from advdex_common.errors import InputError
+from advdex_eval.demos import demos_command
 from advdex_eval.predict import predict_command
 
 EMBODIMENTS = ("dexh13", "mano", "gripper")
@@ -150,6 +151,9 @@ def merge(
 
 
 app.command("predict")(predict_command)  # advdex_eval/predict.py: a checkpoint's chunks over a store
+
+
+app.command("demos")(demos_command)  # advdex_eval/demos.py: simulated demonstrations -> native .npz
 
 
 def main() -> None:

@@ -20,7 +20,9 @@ from advdex_common.embodiments import get_embodiment
 from advdex_common.errors import InputError
 from advdex_eval.sim import EMBODIMENTS, HandModel
 from advdex_eval.tasks import TrialSpec, get_task, protocol
-from advdex_eval.tasks.base import HAND_PREFIX, pose
+from advdex_eval.tasks.base import HAND_PREFIX, LOOKS, camera_pose, pose
+
+CAMERA_JITTER_STREAM = 0x43414D  # "CAM": the jitter's own random stream, so the scene's draws do not change
 
 
 class TaskEnv:
@@ -30,7 +32,12 @@ class TaskEnv:
     recompiles only when the scene differs from the last one. ``step(native)`` commands the hand (one native
     vector of the embodiment: the wrist pose and joint targets), runs physics_hz / control_hz physics steps and
     renders camera "main" (``image_size`` square; no image when ``render`` is False). Attributes after a reset:
-    ``model``, ``data``, ``hand`` (HandModel), ``info`` (the reset's privileged dict), ``instruction``, ``spec``."""
+    ``model``, ``data``, ``hand`` (HandModel), ``info`` (the reset's privileged dict), ``instruction``, ``spec``,
+    ``camera_shift`` (the camera's offset from its nominal pose: dx, dy, dz m, dyaw, dpitch degrees).
+
+    ``camera_jitter=(position_sd_m, angle_sd_deg)`` moves camera "main" at every reset by a draw from the spec's
+    seed (its own stream: the scene is the same as without): dx, dy, dz ~ N(0, position_sd), dyaw, dpitch ~ N(0,
+    angle_sd), each clipped to 2 sd, on top of the variant's shift (simulated demonstrations "from video")."""
 
     def __init__(
         self,
@@ -42,6 +49,7 @@ class TaskEnv:
         physics_hz: float = 500.0,
         render: bool = True,
         shadows: bool = False,
+        camera_jitter: tuple[float, float] | None = None,
     ):
         self.task = get_task(task)
         self.task.check_variant(variant)
@@ -56,6 +64,9 @@ class TaskEnv:
         self.embodiment = get_embodiment(embodiment)
         self.substeps, self.timestep = round(ratio), 1.0 / physics_hz
         self.rendering, self.shadows = render, shadows
+        if camera_jitter is not None and (len(camera_jitter) != 2 or min(camera_jitter) < 0):
+            raise InputError(f"camera_jitter must be (position_sd_m, angle_sd_deg) >= 0, got {camera_jitter}")
+        self.camera_jitter = camera_jitter
         self.time_limit_s = self.task.time_limit_s
         self._xml: str | None = None
         self._renderer: mujoco.Renderer | None = None
@@ -80,9 +91,20 @@ class TaskEnv:
             self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
         self.data = mujoco.MjData(self.model)
         self.spec = spec
+        self.camera_shift = np.asarray(LOOKS[self.variant].camera_shift, np.float64)
+        if self.camera_jitter is not None:
+            self._jitter_camera(spec.seed)
         self.info = self.task.reset(self.model, self.data, rng, spec.region)
         self.instruction = self.task.instruction(self.info)
         return self.observation()
+
+    def _jitter_camera(self, seed: int) -> None:
+        position_sd, angle_sd = self.camera_jitter
+        scale = np.array([position_sd] * 3 + [angle_sd] * 2)
+        draw = np.random.default_rng([int(seed), CAMERA_JITTER_STREAM]).normal(0.0, 1.0, 5).clip(-2.0, 2.0)
+        self.camera_shift = self.camera_shift + scale * draw
+        camera = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_CAMERA, "main")
+        self.model.cam_pos[camera], self.model.cam_quat[camera] = camera_pose(tuple(self.camera_shift))
 
     def step(self, native) -> dict:
         """One control step: command the hand, run the physics steps, update the task's monitor; the observation."""

@@ -89,6 +89,9 @@ def read_sources(paths: list[str], options: ConvertOptions):
 
 def to_episode(source: SourceEpisode, options: ConvertOptions, n_points: int | None) -> Episode:
     jaas, mask = source.embodiment.to_jaas(source.native, source.hands)
+    mask = np.broadcast_to(mask, jaas.shape).copy()
+    if source.valid is not None:
+        mask[~source.valid] = False  # a frame without labels observes no slot
     task = options.task or source.task or "default"
     points = source.object_points
     if points is not None and n_points is not None and len(points) != n_points:
@@ -96,9 +99,9 @@ def to_episode(source: SourceEpisode, options: ConvertOptions, n_points: int | N
         points = points[np.sort(rng.choice(len(points), n_points, replace=len(points) < n_points))]
     return Episode(
         jaas=jaas,
-        jaas_mask=np.broadcast_to(mask, jaas.shape).copy(),
+        jaas_mask=mask,
         native=source.native.astype(np.float32),
-        domain=options.domain or DEFAULT_DOMAIN.get(source.embodiment.name, source.embodiment.name),
+        domain=options.domain or source.domain or DEFAULT_DOMAIN.get(source.embodiment.name, source.embodiment.name),
         task=task,
         instruction=options.instruction or source.instruction or task.replace("_", " "),
         image=source.image,

@@ -19,6 +19,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from multiprocessing.connection import wait
 from pathlib import Path
+from typing import Any
 
 from advdex_common.errors import InputError
 from advdex_eval.runner.execute import error_record, run_trial
@@ -48,6 +49,11 @@ class WorkerConfig:
     video_dir: str | None = None
     env_target: str = "advdex_eval.env:TaskEnv"
     threads: int = 1  # torch threads per worker
+    # "module:callable" built once per worker as callable(config): an object with begin(trial), __call__(env)
+    # (after the reset and every control step), finish(record) -> fields added to the record, close();
+    # advdex_eval.demos records demonstrations with it. ``watch_argument`` is its settings (picklable).
+    watch: str | None = None
+    watch_argument: Any = None
 
 
 class _Envs:
@@ -92,12 +98,18 @@ class _Recorder:
                 self.error = _one_line(err)
 
 
-def _run(envs: _Envs, policy, trial: Trial, config: WorkerConfig, camera) -> dict:
+def _run(envs: _Envs, policy, trial: Trial, config: WorkerConfig, camera, watcher=None) -> dict:
     start = time.perf_counter()
     recorder = _Recorder(camera) if camera is not None and trial.number < config.video else None
+    watch = recorder
+    if watcher is not None:
+        watcher.begin(trial)
+        watch = watcher if recorder is None else (lambda env: (recorder(env), watcher(env)))
     try:
         record = run_trial(envs.get(trial.spec.task), policy, trial, replan=config.replan,
-                           time_limit_s=config.time_limit_s, watch=recorder)  # fmt: skip
+                           time_limit_s=config.time_limit_s, watch=watch)  # fmt: skip
+        if watcher is not None:
+            record |= watcher.finish(record)
     except Exception as err:
         envs.close()  # its state is unknown after an exception
         return error_record(trial, _one_line(err), round(time.perf_counter() - start, 3))
@@ -114,6 +126,14 @@ def _run(envs: _Envs, policy, trial: Trial, config: WorkerConfig, camera) -> dic
     return record
 
 
+def build_watcher(config: WorkerConfig):
+    """The worker's watcher (``config.watch``), or None."""
+    if config.watch is None:
+        return None
+    module, _, name = config.watch.partition(":")
+    return getattr(importlib.import_module(module), name)(config)
+
+
 def worker_main(conn, config: WorkerConfig) -> None:
     """A worker's loop: build the policy, then run the trials it is sent until None or the pipe closes."""
     for signum in PARENT_SIGNALS:
@@ -123,6 +143,7 @@ def worker_main(conn, config: WorkerConfig) -> None:
         if "torch" in sys.modules:
             sys.modules["torch"].set_num_threads(config.threads)
         envs = _Envs(config, render=getattr(policy, "needs_image", True))
+        watcher = build_watcher(config)
         camera = None
         if config.video and config.video_dir is not None:
             from advdex_eval.runner.video import Camera
@@ -143,9 +164,11 @@ def worker_main(conn, config: WorkerConfig) -> None:
                 return
             if trial is None:
                 return
-            conn.send(("result", trial.index, _run(envs, policy, trial, config, camera)))
+            conn.send(("result", trial.index, _run(envs, policy, trial, config, camera, watcher)))
     finally:
         envs.close()
+        if watcher is not None:
+            watcher.close()
         if camera is not None:
             camera.close()
 

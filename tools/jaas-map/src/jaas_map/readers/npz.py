@@ -95,13 +95,24 @@ def check_array(path: str, key: str, value: np.ndarray, trailing: tuple[int, ...
 
 
 def read_streams(npz: NpzInput, frames: int) -> dict:
-    """The optional keys every native ``.npz`` may carry: images, tactile, object points and pose, text."""
+    """The optional keys every native ``.npz`` may carry: images, tactile, object points and pose, per-frame
+    validity, text (instruction, task, domain) and fps."""
     path = npz.path
     out: dict = {
         "instruction": npz.text("instruction"),
         "task": npz.text("task"),
         "fps": npz.number("fps"),
+        "domain": npz.text("domain"),
     }
+    if out["domain"] is not None and not out["domain"].strip():
+        raise InputError(f"{path}: 'domain' is empty, expected a label such as 'human_glove' or 'dexh13'")
+    if npz.has("valid"):
+        valid = npz.arrays["valid"]
+        if valid.shape != (frames,):
+            raise InputError(f"{path}: 'valid' has shape {valid.shape}, expected ({frames},): one flag per frame")
+        if valid.dtype != np.bool_ and not (valid.dtype.kind in "iu" and np.isin(valid, (0, 1)).all()):
+            raise InputError(f"{path}: 'valid' must be bool (or 0/1), got dtype {valid.dtype}")
+        out["valid"] = valid.astype(bool)
     if npz.has("images"):
         images = npz.arrays["images"]
         if images.dtype != np.uint8:

@@ -24,3 +24,5 @@ class SourceEpisode:
     tactile: np.ndarray | None = None  # (T, K)
     object_points: np.ndarray | None = None  # (P, 3) metres
     object_pose: np.ndarray | None = None  # (T, 7) position + quaternion w-first
+    valid: np.ndarray | None = None  # (T,) bool: False = the frame's labels are missing (its JAAS mask all False)
+    domain: str | None = None  # the episode's domain label, when the file names one

@@ -1,0 +1,120 @@
+"""Demonstration throughput of ``advdex-eval demos``: recorded frames per second per core (target >= 100), for the
+DexH13 grasp_single demonstrations at 96x96, one worker.
+
+Run: ``uv run python bench/bench_demos.py [--episodes 8]`` (about a minute on 2 cores; sets MUJOCO_GL=egl unless
+set). The episodes run in this process exactly as a demos worker runs them (as ``advdex_eval.demos.run_local``: the
+trial loop with the Recorder as its watcher: the 96 px render of camera "main", the hand's native state, the
+target's pose, and the compressed .npz of every kept episode written atomically). The policy is ``scripted``
+when it imports, else ``random`` with every episode kept (``--keep-failures``), which records the same arrays.
+After one warm-up episode (policy and scene built, renderer made), the steady state over the next episodes:
+``frames_per_s`` = frames recorded / wall time, ``frames_per_cpu_s`` = frames / process CPU time (all threads,
+Mesa's llvmpipe included: the figure per core when one worker has a core to itself); ``kept`` counts only the
+frames of the episodes written (successes). The same episodes without the watcher give the recording's own cost
+per frame. Prints one JSON line, with the load average.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import os
+import tempfile
+import time
+from dataclasses import replace
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+from advdex_eval.demos import DOMAINS, PHYSICS_HZ, RecordSettings, episode_spec  # noqa: E402
+from advdex_eval.runner.plan import Trial  # noqa: E402
+from advdex_eval.runner.registry import POLICIES, PolicyContext, build_policy, resolve_policy  # noqa: E402
+from advdex_eval.runner.workers import WorkerConfig, _Envs, _run, build_watcher  # noqa: E402
+
+TASK, EMBODIMENT, SIZE, TARGET = "grasp_single", "dexh13", 96, 100.0
+
+
+def scripted_available() -> bool:
+    entry = POLICIES.get("scripted")
+    if entry is None:
+        return False
+    module, _, name = entry.target.partition(":")
+    try:
+        getattr(importlib.import_module(module), name)
+    except (ImportError, AttributeError):
+        return False
+    return True
+
+
+def timed(trials, config, policy) -> tuple[list[dict], list[float], list[float]]:
+    """The records of ``trials`` run as a demos worker runs them (``run_local``, with a policy built once for
+    both passes) and, after each, the wall and CPU clocks."""
+    envs = _Envs(config, render=getattr(policy, "needs_image", True))
+    watcher = build_watcher(config)
+    records, walls, cpus = [], [], []
+    try:
+        for trial in trials:
+            records.append(_run(envs, policy, trial, config, None, watcher))
+            walls.append(time.perf_counter())
+            cpus.append(time.process_time())
+    finally:
+        envs.close()
+        if watcher is not None:
+            watcher.close()
+    return records, walls, cpus
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--episodes", type=int, default=8, help="timed episodes (after one warm-up)")
+    parser.add_argument("--time-limit", type=float, default=None, help="shorten the task's limit (s)")
+    args = parser.parse_args()
+    scripted = scripted_available()
+    policy = "scripted" if scripted else "random"
+    trials = [Trial(k, k, episode_spec(TASK, 0, k)) for k in range(args.episodes + 1)]
+    context = PolicyContext(EMBODIMENT, (TASK,), 10.0, 0)
+    with tempfile.TemporaryDirectory(prefix="bench_demos-") as staging:
+        settings = RecordSettings(staging, "glove", DOMAINS[EMBODIMENT], keep_failures=not scripted)
+        config = WorkerConfig(resolve_policy(policy), context, embodiment=EMBODIMENT, image_size=SIZE,
+                              control_hz=10.0, physics_hz=PHYSICS_HZ, time_limit_s=args.time_limit,
+                              watch="advdex_eval.demos:Recorder", watch_argument=settings)  # fmt: skip
+        start = time.perf_counter()
+        agent = build_policy(config.policy, context)
+        built = time.perf_counter()
+        records, walls, cpus = timed(trials, config, agent)
+        first_wall = walls[0] - built
+        plain, plain_walls, plain_cpus = timed(trials[: max(2, len(trials) // 2)], replace(config, watch=None), agent)
+    steady = records[1:]
+    frames = sum(r["frames"] for r in steady)
+    kept = sum(r["frames"] for r in steady if r.get("file"))
+    wall, cpu = walls[-1] - walls[0], cpus[-1] - cpus[0]
+    plain_steps = sum(r["steps"] for r in plain[1:])
+    plain_wall, plain_cpu = plain_walls[-1] - plain_walls[0], plain_cpus[-1] - plain_cpus[0]
+    record = {
+        "bench": "demos",
+        "task": TASK,
+        "embodiment": EMBODIMENT,
+        "image_size": SIZE,
+        "policy": policy,
+        "workers": 1,
+        "episodes": len(steady),
+        "successes": sum(r["status"] == "success" for r in steady),
+        "frames": frames,
+        "kept_frames": kept,
+        "frames_per_s": round(frames / wall, 1),
+        "frames_per_cpu_s": round(frames / cpu, 1),
+        "kept_frames_per_s": round(kept / wall, 1),
+        "target_frames_per_s": TARGET,
+        "meets_target": frames / cpu >= TARGET,
+        "ms_per_frame": round(1000 * wall / frames, 2),
+        "ms_per_step_without_recording": round(1000 * plain_wall / max(1, plain_steps), 2),
+        "cpu_ms_per_step_without_recording": round(1000 * plain_cpu / max(1, plain_steps), 2),
+        "policy_build_s": round(built - start, 2),
+        "warmup_episode_s": round(first_wall, 2),
+        "cpus": os.cpu_count(),
+        "load_avg_1min": round(os.getloadavg()[0], 2),
+    }
+    print(json.dumps(record), flush=True)
+
+
+if __name__ == "__main__":
+    main()
