@@ -23,8 +23,8 @@ OPPOSITION = {
     "gripper": (("finger_b_tip",), ("finger_a_tip",)),
 }
 PALM_NORMAL = np.array([0.0, -1.0, 0.0])  # canonical wrist frame: the palm faces -Y (every embodiment's JAAS)
-APERTURES = np.linspace(0.0, 0.10, 11)
-WIDEST = 0.085  # m: the free solve's aperture (the widest objects are 8 cm); the others keep its centre and axis  # metres between the two sides' tips, the grips solved for
+APERTURES = np.linspace(0.0, 0.10, 11)  # metres between the two sides' tips, the grips solved for
+WIDEST = 0.085  # m: the free solve's aperture (the widest objects are 8 cm); the others keep its centre and axis
 
 
 @dataclass(frozen=True)
@@ -64,7 +64,9 @@ class Grip:
 # the distal joint with the middle one); the thumb's nine slots are free.
 FINGER_LEVELS = (("mcp.z",), ("pip.z", "dip.z"))
 THUMB_SLOTS = tuple(f"thumb.{joint}.{axis}" for joint in ("cmc", "mcp", "ip") for axis in "xyz")
-CLEARANCE = 0.05  # m from the palm's underside to the grip centre: the half width of the widest objects + margin
+# m from the palm's underside to the grip centre, tried deepest first: the first whose grip still opens to WIDEST
+# (a deeper grip holds taller and rounder objects lower; 0.065 opened the human hand but held worse: 4/20)
+CLEARANCES = (0.05,)
 # The solve starts from two thumb postures, the lower cost kept: alongside the palm, and flexed across it
 THUMB_OPPOSED = {"thumb.cmc.y": -0.3, "thumb.cmc.z": 1.3, "thumb.mcp.y": -1.3, "thumb.ip.y": -1.0}
 THUMB_SEED = {"thumb.cmc.z": 0.5, "thumb.mcp.y": -0.5, "thumb.mcp.z": 0.2, "thumb.ip.y": -0.3, "thumb.ip.z": 0.2}
@@ -144,9 +146,9 @@ def grip(embodiment: str) -> Grip:
     object as wide as the grip clears the palm."""
     hand = _Posable(embodiment)
     matrix, lower, upper, seed = _synergy()
-    depth = _palm_depth(hand) + CLEARANCE
+    palm = _palm_depth(hand)
 
-    def solve(width: float, start: np.ndarray, keep: tuple | None):
+    def solve(width: float, start: np.ndarray, keep: tuple | None, depth: float):
         def residuals(v):
             t, f = hand.tips(matrix @ v)
             d = f - t
@@ -166,12 +168,16 @@ def grip(embodiment: str) -> Grip:
     for k, slot in enumerate(THUMB_SLOTS):
         opposed[len(FINGER_LEVELS) + k] = THUMB_OPPOSED.get(slot, 0.0)
     starts = (seed, np.clip(opposed, lower, upper))
-    widest = min((solve(WIDEST, s, None) for s in starts), key=lambda result: result.cost).x
+    for depth in palm + np.array(CLEARANCES):  # the deepest grip that still opens to the widest objects
+        widest = min((solve(WIDEST, s, None, depth) for s in starts), key=lambda result: result.cost).x
+        t, f = hand.tips(matrix @ widest)
+        if np.linalg.norm(f - t) > WIDEST - 0.006:
+            break
     t, f = hand.tips(matrix @ widest)
     centre, axis = (t + f) / 2, (f - t) / np.linalg.norm(f - t)
     postures, reached, v = [], [], widest
     for width in APERTURES[::-1]:
-        v = solve(width, v, (centre, axis)).x
+        v = solve(width, v, (centre, axis), depth).x
         t, f = hand.tips(matrix @ v)
         postures.append(matrix @ v)
         reached.append(np.linalg.norm(f - t))

@@ -22,7 +22,8 @@ DOWN = np.array([0.0, 0.0, -1.0])
 SPEED = 0.25  # m/s, the wrist's mean speed on long moves
 YAWS = np.radians(np.arange(0, 360, 15))
 CLEARANCE = 0.05  # m above whatever the hand passes over
-PALM_GAP = 0.01  # m the palm keeps above an object's top when grasping
+LOW = 0.42  # the grip centre's height as a fraction of the object's: a little under the equator, cradling it
+PALM_GAP = 0.005  # m the palm keeps above an object's top when grasping
 CARRY_SPEED = 0.15  # m/s, the wrist's mean speed carrying an object
 SQUEEZE = 0.07  # m: a grip closes to this much less than the object's width
 
@@ -75,7 +76,7 @@ class Planner:
         ``height``; the yaw makes the object narrowest across the pinch, then the forearm most natural."""
         bottom, top = points[:, 2].min(), points[:, 2].max()
         if height is None:
-            z = np.clip((bottom + top) / 2, bottom + 0.012, max(top - 0.03, bottom + 0.012))
+            z = np.clip(bottom + LOW * (top - bottom), bottom + 0.012, max(top - 0.03, bottom + 0.012))
             z = min(max(z, top - self.grip.reach + PALM_GAP), top - 0.01)  # the palm stays above the top
         else:
             z = height
