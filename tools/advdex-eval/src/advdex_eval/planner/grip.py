@@ -42,6 +42,7 @@ class Grip:
     approach: np.ndarray
     open_fingers: np.ndarray  # the JAAS rest (flat hand, open jaw)
     reach: float = 0.0  # m from the palm (the root body's geoms) to the centre along the approach
+    squeeze: float = 0.04  # m the grip closes past an object's width: more for softer finger servos
 
     def posture(self, aperture: float) -> np.ndarray:
         """The 45 finger slots opening the grip ``aperture`` metres (interpolated; clamped at the widest; below the
@@ -139,6 +140,13 @@ def _palm_depth(hand: _Posable, direction: np.ndarray = PALM_NORMAL) -> float:
     return depth
 
 
+def squeeze(model: mujoco.MjModel) -> float:
+    """How far past contact a grip closes: inversely to the finger servos' mean stiffness (kp), within
+    [0.04, 0.07] m (measured: DexH13, kp 3, holds best at 0.04, 16/20 against 10/20 at 0.07; the human hand,
+    kp 1, at 0.07; the gripper's 40 N saturate either way)."""
+    return float(np.clip(0.12 / model.actuator_gainprm[:, 0].mean(), 0.04, 0.07))
+
+
 @functools.cache
 def grip(embodiment: str) -> Grip:
     """The embodiment's grip (solved once per process, deterministic): the thumb's side opposes the fingers'
@@ -185,4 +193,4 @@ def grip(embodiment: str) -> Grip:
     approach /= np.linalg.norm(approach)
     reach = float(centre @ approach) - _palm_depth(hand, approach)
     return Grip(embodiment, np.array(reached[::-1]), np.array(postures[::-1]), centre, axis, approach,
-                np.zeros(45), reach)  # fmt: skip
+                np.zeros(45), reach, squeeze(hand.model))  # fmt: skip

@@ -22,10 +22,9 @@ DOWN = np.array([0.0, 0.0, -1.0])
 SPEED = 0.25  # m/s, the wrist's mean speed on long moves
 YAWS = np.radians(np.arange(0, 360, 15))
 CLEARANCE = 0.05  # m above whatever the hand passes over
-LOW = 0.42  # the grip centre's height as a fraction of the object's: a little under the equator, cradling it
-PALM_GAP = 0.005  # m the palm keeps above an object's top when grasping
+LOW = 0.5  # the grip centre's height as a fraction of the object's (0.42, under the equator: no better)
+PALM_GAP = 0.01  # m the palm keeps above an object's top when grasping
 CARRY_SPEED = 0.15  # m/s, the wrist's mean speed carrying an object
-SQUEEZE = 0.07  # m: a grip closes to this much less than the object's width
 
 
 def rotation_about(axis: np.ndarray, angle: float) -> np.ndarray:
@@ -136,7 +135,7 @@ class Planner:
                 yield self.go(self.pose.but(position=self.pose.position + [0, 0, 0.06]), 0.5)
             yield self.go(self.hand_at(above + self.jitter(), yaw, fingers=opened))
             yield self.go(self.hand_at(centre + self.jitter(0.001), yaw, fingers=opened), 0.8)
-            yield self.go(self.hand_at(centre, yaw, width - SQUEEZE), 0.5)
+            yield self.go(self.hand_at(centre, yaw, width - self.grip.squeeze), 0.5)
             yield self.hold(0.3)
             yield self.go(self.pose.but(position=self.pose.position + [0, 0, lift]), 1.2)
             if self.points(body, key)[:, 2].min() > bottom + 0.5 * lift or not self.on_table(body, key):
