@@ -188,7 +188,7 @@ def grip(embodiment: str) -> Grip:
         v = solve(width, v, (centre, axis), depth).x
         t, f = hand.tips(matrix @ v)
         postures.append(matrix @ v)
-        reached.append(np.linalg.norm(f - t))
+        reached.append(round(float(np.linalg.norm(f - t)), 6))  # float32 joints: 0.08 is 0.0799999982
     approach = centre - axis * (centre @ axis)
     approach /= np.linalg.norm(approach)
     reach = float(centre @ approach) - _palm_depth(hand, approach)
