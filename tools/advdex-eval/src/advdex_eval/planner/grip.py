@@ -5,14 +5,20 @@ canonical wrist frame. The planner closes a grip by moving between these posture
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
+import hashlib
+import os
+from dataclasses import asdict, dataclass
+from pathlib import Path
 
 import mujoco
 import numpy as np
 from scipy.optimize import least_squares
 
 from advdex_common import jaas
+from advdex_common.cli import note
+from advdex_common.embodiments import shipped_mapping
 from advdex_common.embodiments.base import wrist_to_jaas
+from advdex_common.files import write_atomic
 from advdex_common.kinematics import JOINT_RANGES
 from advdex_eval.sim import HandModel, hand_spec
 
@@ -149,7 +155,40 @@ def squeeze(model: mujoco.MjModel) -> float:
 
 @functools.cache
 def grip(embodiment: str) -> Grip:
-    """The embodiment's grip (solved once per process, deterministic): the thumb's side opposes the fingers'
+    """The embodiment's grip: solved once per machine and kept in the cache directory (``ADVDEX_CACHE``, else
+    ``$XDG_CACHE_HOME/advdex``, else ``~/.cache/advdex``) under a key of everything it depends on (the hand's
+    MJCF, its mapping file, this module's code), so that a process does not spend the solve's 20-60 s again."""
+    path = _cache_path(embodiment)
+    try:
+        with np.load(path, allow_pickle=False) as saved:
+            fields = {name: saved[name] for name in saved.files}
+        return Grip(embodiment, **{k: v if v.ndim else v.item() for k, v in fields.items()})
+    except (OSError, ValueError, KeyError, TypeError):
+        pass
+    found = solve_grip(embodiment)
+
+    def write(tmp: Path) -> None:
+        with open(tmp, "wb") as file:
+            np.savez(file, **{k: np.asarray(v) for k, v in asdict(found).items() if k != "embodiment"})
+
+    try:
+        write_atomic(path, write)
+    except OSError as error:
+        note(f"the grip of {embodiment} could not be cached ({error}); it is solved again in every process")
+    return found
+
+
+def _cache_path(embodiment: str) -> Path:
+    root = os.environ.get("ADVDEX_CACHE") or Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "advdex"
+    digest = hashlib.sha256(hand_spec(embodiment).to_xml().encode())
+    digest.update(Path(__file__).read_bytes())
+    if embodiment != "mano":
+        digest.update(shipped_mapping(embodiment).read_bytes())
+    return Path(root) / "grips" / f"{embodiment}-{digest.hexdigest()[:16]}.npz"
+
+
+def solve_grip(embodiment: str) -> Grip:
+    """The embodiment's grip, solved (deterministic): the thumb's side opposes the fingers'
     side across the palm, the axis parallel to the palm, the centre straight under it and deep enough that an
     object as wide as the grip clears the palm."""
     hand = _Posable(embodiment)

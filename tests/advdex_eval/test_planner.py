@@ -1,0 +1,87 @@
+"""The scripted planner: each embodiment's pinch grip (solved from its kinematics) opens and closes about a
+fixed centre and axis, the grip is put where asked, and scripted trials succeed and are reproducible."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from advdex_common.errors import InputError
+from advdex_eval.env import TaskEnv
+from advdex_eval.planner import ScriptedPolicy
+from advdex_eval.planner.grip import _Posable, grip, solve_grip
+from advdex_eval.planner.skills import Planner
+from advdex_eval.runner.execute import run_trial
+from advdex_eval.runner.plan import Trial
+from advdex_eval.runner.registry import PolicyContext, resolve_policy
+from advdex_eval.tasks import protocol
+
+EMBODIMENTS = ("gripper", "dexh13", "mano")
+
+
+@pytest.mark.parametrize("embodiment", EMBODIMENTS)
+def test_the_grip_opens_about_a_fixed_centre_and_axis(embodiment):
+    g = grip(embodiment)
+    assert np.all(np.diff(g.apertures) >= -1e-3), "wider apertures come later"
+    assert g.apertures[0] < 0.03 and g.max_aperture >= 0.075  # closes on a 3 cm object, opens over a 7 cm one
+    assert abs(g.axis @ g.approach) < 1e-9 and np.isclose(np.linalg.norm(g.axis), 1.0)
+    hand = _Posable(embodiment)
+    for aperture in (0.03, 0.06):
+        thumb, fingers = hand.tips(g.posture(aperture))
+        assert np.linalg.norm(fingers - thumb) == pytest.approx(aperture, abs=0.006)
+        # the centre holds to a few mm (DexH13: 11 mm at 3 cm, where its thumb runs out of reach)
+        assert np.linalg.norm((thumb + fingers) / 2 - g.centre) < 0.012
+
+
+def test_the_grip_is_cached_as_solved(tmp_path, monkeypatch):
+    monkeypatch.setenv("ADVDEX_CACHE", str(tmp_path))
+    solved = solve_grip("gripper")
+    grip.cache_clear()
+    try:
+        first = grip("gripper")  # solves and writes the cache
+        grip.cache_clear()
+        cached = grip("gripper")  # reads it
+    finally:
+        grip.cache_clear()
+    assert list(tmp_path.glob("grips/gripper-*.npz"))
+    for a, b in ((solved, first), (solved, cached)):
+        assert all(np.array_equal(getattr(a, f), getattr(b, f)) for f in ("apertures", "fingers", "centre", "axis"))
+        assert (a.reach, a.squeeze, a.embodiment) == (b.reach, b.squeeze, b.embodiment)
+
+
+@pytest.mark.parametrize("embodiment", EMBODIMENTS)
+def test_the_grip_goes_where_it_is_asked(embodiment):
+    env = TaskEnv("push_cube", embodiment, render=False)
+    planner = Planner(env, grip(embodiment), np.random.default_rng(0))
+    centre, yaw = np.array([0.1, -0.05, 0.04]), 0.7
+    pose = planner.hand_at(centre, yaw, 0.05)
+    assert pose.rotation @ planner.grip.centre + pose.position == pytest.approx(centre)
+    axis = pose.rotation @ planner.grip.axis
+    assert axis == pytest.approx([np.cos(yaw), np.sin(yaw), 0.0], abs=1e-9)
+    assert pose.rotation @ planner.grip.approach == pytest.approx([0.0, 0.0, -1.0], abs=1e-9)
+
+
+def scripted_trial(task: str, embodiment: str, number: int = 0) -> dict:
+    env = TaskEnv(task, embodiment, render=False)
+    policy = ScriptedPolicy(PolicyContext(embodiment, (task,), 10.0, 0))
+    return run_trial(env, policy, Trial(number, number, protocol(task, 0)[number]), replan=8)
+
+
+@pytest.mark.parametrize(
+    ("task", "embodiment"),
+    [("grasp_single", "gripper"), ("pour_water", "gripper"), ("push_cube", "dexh13"), ("press_button", "mano")],
+)
+def test_scripted_trials_succeed(task, embodiment):
+    record = scripted_trial(task, embodiment)
+    assert record["status"] == "success", record["reason"]
+
+
+def test_scripted_trials_are_reproducible():
+    first, second = scripted_trial("push_cube", "gripper", 3), scripted_trial("push_cube", "gripper", 3)
+    assert (first["status"], first["steps"], first["time"]) == (second["status"], second["steps"], second["time"])
+
+
+def test_the_policy_is_registered_and_knows_its_tasks():
+    assert resolve_policy("scripted").target == "advdex_eval.planner:ScriptedPolicy"
+    with pytest.raises(InputError, match="no plan for juggle"):
+        ScriptedPolicy(PolicyContext("gripper", ("juggle",), 10.0, 0))
