@@ -26,10 +26,6 @@ def in_box(p: Planner, body: str, box: dict) -> bool:
     return in_receptacle(p.env.model, p.env.data, body, body, box)[0]
 
 
-def on_table(p: Planner, body: str) -> bool:
-    return bool(p.points(body)[:, 2].min() > -0.01)
-
-
 def pick_into(p: Planner, targets: list[str], box: dict, keys: list[str] | None = None, rounds: int = 3) -> Rows:
     """Every target into the open box, one after another, each to its own spot along the box's length; the
     ones not in the box afterwards (dropped, knocked out) are picked again from where they are, ``rounds`` times
@@ -40,11 +36,23 @@ def pick_into(p: Planner, targets: list[str], box: dict, keys: list[str] | None 
     for _ in range(rounds):
         todo = [(t, k, s) for t, k, s in zip(targets, keys, spots, strict=True) if not in_box(p, t, box)]
         for target, key, spot in todo:
-            if not on_table(p, target):
+            if not p.on_table(target, key):
                 continue
             yield from p.pick(target, key, height=grasp_height(p, target, key))
+            yield align(p, target, key, long_axis)
             xy = np.asarray(box["pos"][:2]) + spot * long_axis
             yield from p.place(target, xy, floor=0.0, over=box["height"] + 0.04, key=key)
+
+
+def align(p: Planner, body: str, key: str | None, direction: np.ndarray) -> np.ndarray:
+    """Turn the held object about the vertical through the grip until its longest horizontal extent lies along
+    ``direction`` (the smaller of the two turns): a 16 cm doll then fits a box 19 cm long."""
+    points = p.points(body, key)[:, :2]
+    length = np.linalg.svd(points - points.mean(0), full_matrices=False)[2][0]
+    turn = np.arctan2(direction[1], direction[0]) - np.arctan2(length[1], length[0])
+    turn = (turn + np.pi / 2) % np.pi - np.pi / 2
+    p.yaw += turn
+    return p.go(p.hand_at(p.grip_centre(), p.yaw), max(0.4, abs(turn)))
 
 
 def pick_and_place(p: Planner, info: dict) -> Rows:

@@ -25,6 +25,8 @@ CLEARANCE = 0.05  # m above whatever the hand passes over
 LOW = 0.5  # the grip centre's height as a fraction of the object's (0.42, under the equator: no better)
 PALM_GAP = 0.01  # m the palm keeps above an object's top when grasping
 CARRY_SPEED = 0.15  # m/s, the wrist's mean speed carrying an object
+SECTION = 0.03  # m: the length of a section of an object tried for a grasp when the whole is too wide
+SECTIONS = (None, *(s * d for d in np.arange(0.01, 0.065, 0.01) for s in (-1, 1)))  # offsets from its middle
 
 
 def rotation_about(axis: np.ndarray, angle: float) -> np.ndarray:
@@ -81,9 +83,24 @@ class Planner:
             z = height
         band = points[np.abs(points[:, 2] - z) < 0.015]
         band = band if len(band) >= 10 else points
+        # the whole band first; if it is too wide, sections of it along its length, nearest its middle first
+        # (a doll's legs or head, not its arms)
+        middle = band[:, :2].mean(axis=0)
+        length = np.linalg.svd(band[:, :2] - middle, full_matrices=False)[2][0]
+        along = (band[:, :2] - middle) @ length
+        across = np.arctan2(length[1], length[0]) + np.pi / 2
+        for offset in SECTIONS:  # a section is pinched across the object's length only
+            part = band if offset is None else band[np.abs(along - offset) < SECTION / 2]
+            yaws = YAWS if offset is None else (across, across + np.pi)
+            if len(part) >= 10 and (found := self._pinch(part, z, yaws)) is not None:
+                return found
+        raise RuntimeError(f"the object is wider than the {self.grip.embodiment} grip opens")
+
+    def _pinch(self, band: np.ndarray, z: float, yaws) -> tuple[np.ndarray, float, float] | None:
+        """The best pinch of one horizontal band of points at height z over ``yaws``, or None if none fits."""
         centre = np.array([*band[:, :2].mean(axis=0), z])
         best = None
-        for yaw in YAWS:
+        for yaw in yaws:
             u = np.array([np.cos(yaw), np.sin(yaw)])
             across = band[:, :2] @ u
             width = float(np.ptp(across))
@@ -94,9 +111,7 @@ class Planner:
             cost = width + 0.03 * self.comfort(yaw)
             if best is None or cost < best[0]:
                 best = (cost, middle, float(yaw), width)
-        if best is None:
-            raise RuntimeError(f"the object is wider than the {self.grip.embodiment} grip opens")
-        return best[1], best[2], best[3]
+        return None if best is None else best[1:]
 
     # ------------------------------------------------------------------ moves
 
