@@ -28,7 +28,7 @@ def run(command: str, cwd, timeout: float = 300) -> subprocess.CompletedProcess:
 
 def cli(monkeypatch, capsys, *args: str, stdin: str | None = None) -> tuple[int, str, str]:
     """``advdex-eval ARGS`` in this process: (exit code, stdout, stderr)."""
-    monkeypatch.setattr(sys, "argv", ["advdex-eval", *args])
+    monkeypatch.setattr(sys, "argv", ["advdex-eval", *map(str, args)])
     if stdin is not None:
         monkeypatch.setattr(sys, "stdin", io.StringIO(stdin))
     with pytest.raises(SystemExit) as exit_:

@@ -5,26 +5,25 @@ input as one line with exit 2."""
 
 from __future__ import annotations
 
-import io
 import json
 import math
 import os
 import shutil
 import subprocess
-import sys
 
 import numpy as np
 import pytest
 import torch
 import zarr
+from tests.advdex_eval.test_cli import cli
 from tests.advdex_train.conftest import FAST, TINY, TINY_SETS
+from tests.common.conftest import one_thread  # noqa: F401 (autouse: one torch thread in this module)
 
 from advdex_common.jaas import JAAS_DIM
 from advdex_common.policy import AdvDexPolicy, CheckpointPolicy, PolicyConfig, save_checkpoint
 from advdex_common.predictions import open_predictions
 from advdex_common.rotations import quat_to_matrix
 from advdex_common.store import Episode, open_store, write_store
-from advdex_eval.cli import main
 from advdex_eval.predict import predict_store, sample_frames
 
 needs_exe = pytest.mark.skipif(shutil.which("advdex-eval") is None, reason="console scripts not installed")
@@ -34,14 +33,6 @@ LENGTHS = (6, 3)  # the in-process store's episodes: the second is shorter than 
 
 # tiny models: one thread each is faster, and a busy 2-core machine does not stall torch's thread pairs
 ONE_THREAD = {**os.environ, "OMP_NUM_THREADS": "1"}
-
-
-@pytest.fixture(autouse=True, scope="module")
-def one_thread():
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
 
 
 def shell(command: str, cwd, timeout: float = 300) -> subprocess.CompletedProcess:
@@ -120,16 +111,6 @@ def toy(tmp_path_factory) -> tuple[str, str]:
         for p in model.parameters():
             p.normal_(0, 0.1)
     return url, str(save_checkpoint(root / "ckpt", model, extra_config={}))
-
-
-def cli(monkeypatch, capsys, *args: str, stdin: str | None = None) -> tuple[int, str, str]:
-    monkeypatch.setattr(sys, "argv", ["advdex-eval", *map(str, args)])
-    if stdin is not None:
-        monkeypatch.setattr(sys, "stdin", io.StringIO(stdin))
-    with pytest.raises(SystemExit) as exit_:
-        main()
-    out, err = capsys.readouterr()
-    return exit_.value.code, out, err
 
 
 def test_sample_frames_every_k():

@@ -32,6 +32,7 @@ import typer
 from advdex_common.cli import note
 from advdex_common.errors import InputError
 from advdex_common.files import check_new, write_atomic, write_json
+from advdex_eval.runner.video import Camera
 
 EMBODIMENTS = {"human": "mano", "dexh13": "dexh13", "gripper": "gripper"}  # --embodiment -> TaskEnv's name
 OBJECTS = {"seen": "default", "unseen": "unseen_objects"}  # --objects -> variant
@@ -139,33 +140,6 @@ def fingertip_forces(model, data, tips: list[np.ndarray]) -> np.ndarray:
     return out
 
 
-class _Images:
-    """Camera "main" of a TaskEnv at ``size`` pixels, rendered as the env renders it (shadows as the env's,
-    no reflections); follows the env's model when a reset recompiles it."""
-
-    def __init__(self, size: int):
-        self.size, self.model, self.renderer = size, None, None
-
-    def __call__(self, env) -> np.ndarray:
-        import mujoco
-
-        if env.model is not self.model:
-            self.close()
-            buffer = env.model.vis.global_
-            buffer.offwidth, buffer.offheight = max(buffer.offwidth, self.size), max(buffer.offheight, self.size)
-            self.renderer = mujoco.Renderer(env.model, self.size, self.size)
-            self.renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = bool(getattr(env, "shadows", False))
-            self.renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
-            self.model = env.model
-        self.renderer.update_scene(env.data, camera="main")
-        return self.renderer.render()
-
-    def close(self) -> None:
-        if self.renderer is not None:
-            self.renderer.close()
-        self.model, self.renderer = None, None
-
-
 def camera_world_pose(model, data, name: str = "main") -> np.ndarray:
     """(7,) position + quaternion (w-first) of a camera in the world (MuJoCo cameras look along their -z)."""
     import mujoco
@@ -184,7 +158,7 @@ class Recorder:
     def __init__(self, config):
         self.settings: RecordSettings = config.watch_argument
         self.fps = float(config.control_hz)
-        self.images = _Images(config.image_size)
+        self.images = Camera(config.image_size)
         self._tips: tuple[object, list[np.ndarray]] | None = None
 
     def begin(self, trial) -> None:

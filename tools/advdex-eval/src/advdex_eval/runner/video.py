@@ -12,8 +12,9 @@ import numpy as np
 
 
 class Camera:
-    """Renders camera "main" of a TaskEnv at ``size`` pixels square; follows the env's model when a reset
-    recompiles it (the model's offscreen buffer is enlarged to fit). Rendering reads the state only."""
+    """Renders camera "main" of a TaskEnv at ``size`` pixels square, as the env renders it (its shadows setting,
+    no reflections); follows the env's model when a reset recompiles it (the model's offscreen buffer is enlarged
+    to fit). Rendering reads the state only."""
 
     def __init__(self, size: int):
         self.size, self.model, self.renderer = size, None, None
@@ -26,6 +27,7 @@ class Camera:
             buffer = env.model.vis.global_
             buffer.offwidth, buffer.offheight = max(buffer.offwidth, self.size), max(buffer.offheight, self.size)
             self.renderer = mujoco.Renderer(env.model, self.size, self.size)
+            self.renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = bool(getattr(env, "shadows", False))
             self.renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
             self.model = env.model
         self.renderer.update_scene(env.data, camera="main")
