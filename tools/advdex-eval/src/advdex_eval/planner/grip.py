@@ -49,6 +49,7 @@ class Grip:
     open_fingers: np.ndarray  # the JAAS rest (flat hand, open jaw)
     reach: float = 0.0  # m from the palm (the root body's geoms) to the centre along the approach
     squeeze: float = 0.04  # m the grip closes past an object's width: more for softer finger servos
+    midpoints: np.ndarray | None = None  # (A, 3) the tips' midpoint at each aperture (drifts from centre)
 
     def posture(self, aperture: float) -> np.ndarray:
         """The 45 finger slots opening the grip ``aperture`` metres (interpolated; clamped at the widest; below the
@@ -57,6 +58,13 @@ class Grip:
             slope = (self.fingers[1] - self.fingers[0]) / (self.apertures[1] - self.apertures[0])
             return self.fingers[0] + (aperture - self.apertures[0]) * slope
         return np.array([np.interp(aperture, self.apertures, self.fingers[:, k]) for k in range(45)])
+
+    def centre_at(self, aperture: float | None) -> np.ndarray:
+        """Where the tips' midpoint is at ``aperture`` (canonical wrist frame; clamped to the solved range): the
+        point to put on an object, so that closing the grip does not push it (the DexH13's drifts 2.5 cm)."""
+        if aperture is None or self.midpoints is None:
+            return self.centre
+        return np.array([np.interp(aperture, self.apertures, self.midpoints[:, k]) for k in range(3)])
 
     @property
     def max_aperture(self) -> float:
@@ -222,14 +230,15 @@ def solve_grip(embodiment: str) -> Grip:
             break
     t, f = hand.tips(matrix @ widest)
     centre, axis = (t + f) / 2, (f - t) / np.linalg.norm(f - t)
-    postures, reached, v = [], [], widest
+    postures, reached, midpoints, v = [], [], [], widest
     for width in APERTURES[::-1]:
         v = solve(width, v, (centre, axis), depth).x
         t, f = hand.tips(matrix @ v)
         postures.append(matrix @ v)
+        midpoints.append((t + f) / 2)
         reached.append(round(float(np.linalg.norm(f - t)), 6))  # float32 joints: 0.08 is 0.0799999982
     approach = centre - axis * (centre @ axis)
     approach /= np.linalg.norm(approach)
     reach = float(centre @ approach) - _palm_depth(hand, approach)
     return Grip(embodiment, np.array(reached[::-1]), np.array(postures[::-1]), centre, axis, approach,
-                np.zeros(45), reach, squeeze(hand.model))  # fmt: skip
+                np.zeros(45), reach, squeeze(hand.model), np.array(midpoints[::-1]))  # fmt: skip

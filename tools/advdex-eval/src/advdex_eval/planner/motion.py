@@ -14,11 +14,13 @@ from advdex_common.embodiments.base import wrist_to_jaas
 
 @dataclass(frozen=True)
 class HandPose:
-    """The canonical wrist's world rotation (3, 3) and position (3,), and the 45 JAAS finger slots."""
+    """The canonical wrist's world rotation (3, 3) and position (3,), the 45 JAAS finger slots, and the grip's
+    aperture when the fingers are one of its postures."""
 
     rotation: np.ndarray
     position: np.ndarray
     fingers: np.ndarray
+    aperture: float | None = None
 
     def row(self) -> np.ndarray:
         """The right hand's 54 JAAS slots."""

@@ -13,6 +13,7 @@ from advdex_eval.tasks.grasp_single import in_receptacle
 
 UP = np.array([0.0, 0.0, 1.0])
 TALL = 0.08  # m: objects taller than this are grasped near their top, from above
+LONG = 0.12  # m: objects longer than this are turned along the box before they are put in
 
 
 def grasp_height(p: Planner, body: str, key: str | None = None, below_top: float = 0.03) -> float | None:
@@ -39,20 +40,22 @@ def pick_into(p: Planner, targets: list[str], box: dict, keys: list[str] | None 
             if not p.on_table(target, key):
                 continue
             yield from p.pick(target, key, height=grasp_height(p, target, key))
-            yield align(p, target, key, long_axis)
+            yield from align(p, target, key, long_axis)
             xy = np.asarray(box["pos"][:2]) + spot * long_axis
             yield from p.place(target, xy, floor=0.0, over=box["height"] + 0.04, key=key)
 
 
-def align(p: Planner, body: str, key: str | None, direction: np.ndarray) -> np.ndarray:
-    """Turn the held object about the vertical through the grip until its longest horizontal extent lies along
-    ``direction`` (the smaller of the two turns): a 16 cm doll then fits a box 19 cm long."""
+def align(p: Planner, body: str, key: str | None, direction: np.ndarray) -> Rows:
+    """Turn a long held object (over LONG) about the vertical through the grip until its longest horizontal
+    extent lies along ``direction`` (the smaller of the two turns): a 16 cm doll then fits a box 19 cm long."""
     points = p.points(body, key)[:, :2]
     length = np.linalg.svd(points - points.mean(0), full_matrices=False)[2][0]
+    if np.ptp(points @ length) < LONG:
+        return
     turn = np.arctan2(direction[1], direction[0]) - np.arctan2(length[1], length[0])
     turn = (turn + np.pi / 2) % np.pi - np.pi / 2
     p.yaw += turn
-    return p.go(p.hand_at(p.grip_centre(), p.yaw), max(0.4, abs(turn)))
+    yield p.go(p.hand_at(p.grip_centre(), p.yaw), max(0.4, abs(turn)))
 
 
 def pick_and_place(p: Planner, info: dict) -> Rows:

@@ -56,16 +56,19 @@ class Planner:
     def hand_at(self, centre, yaw: float, aperture: float | None = None, turn: np.ndarray | None = None,
                 fingers: np.ndarray | None = None) -> HandPose:  # fmt: skip
         """The hand pose putting the grip's centre at ``centre`` with its axis horizontal at ``yaw`` and its
-        approach pointing down, then turned by ``turn`` (a world rotation about the centre)."""
+        approach pointing down, then turned by ``turn`` (a world rotation about the centre). The centre is where
+        the tips' midpoint is at the pose's aperture (``aperture``, else the current one unless ``fingers``)."""
         axis = np.array([np.cos(yaw), np.sin(yaw), 0.0])
         world = np.stack([axis, np.cross(DOWN, axis), DOWN], axis=1)
         if turn is not None:
             world = turn @ world
         rotation = world @ self.grip.frame().T
-        position = np.asarray(centre, float) - rotation @ self.grip.centre
-        if fingers is None:
-            fingers = self.pose.fingers if aperture is None else self.grip.posture(aperture)
-        return HandPose(rotation, position, fingers)
+        if fingers is None and aperture is None:
+            fingers, aperture = self.pose.fingers, self.pose.aperture
+        elif fingers is None:
+            fingers = self.grip.posture(aperture)
+        position = np.asarray(centre, float) - rotation @ self.grip.centre_at(aperture)
+        return HandPose(rotation, position, fingers, aperture)
 
     def comfort(self, yaw: float) -> float:
         """How far the forearm (canonical +X) points forward (+x) at ``yaw``: lower is more natural."""
@@ -146,7 +149,7 @@ class Planner:
             self.yaw = yaw
             opened = self.grip.posture(min(width + 0.035, self.grip.max_aperture))
             if attempt:
-                yield self.go(self.pose.but(fingers=self.grip.open_fingers), 0.4)
+                yield self.go(self.pose.but(fingers=self.grip.open_fingers, aperture=None), 0.4)
                 yield self.go(self.pose.but(position=self.pose.position + [0, 0, 0.06]), 0.5)
             yield self.go(self.hand_at(above + self.jitter(), yaw, fingers=opened))
             yield self.go(self.hand_at(centre + self.jitter(0.001), yaw, fingers=opened), 0.8)
@@ -187,5 +190,5 @@ class Planner:
         yield self.go(self.pose.but(position=self.pose.position + [0, 0, 0.12]), 0.8)
 
     def grip_centre(self) -> np.ndarray:
-        """The grip centre of the last commanded pose, in the world."""
-        return self.pose.rotation @ self.grip.centre + self.pose.position
+        """The grip centre of the last commanded pose (at its aperture), in the world."""
+        return self.pose.rotation @ self.grip.centre_at(self.pose.aperture) + self.pose.position
