@@ -29,8 +29,10 @@ def test_the_grip_opens_about_a_fixed_centre_and_axis(embodiment):
     for aperture in (0.03, 0.06):
         thumb, fingers = hand.tips(g.posture(aperture))
         assert np.linalg.norm(fingers - thumb) == pytest.approx(aperture, abs=0.006)
-        # the centre holds to a few mm (DexH13: 11 mm at 3 cm, where its thumb runs out of reach)
+        # the centre holds to a few mm (DexH13: 11 mm at 3 cm, where its thumb runs out of reach); centre_at
+        # says where the tips' midpoint is
         assert np.linalg.norm((thumb + fingers) / 2 - g.centre) < 0.012
+        assert (thumb + fingers) / 2 == pytest.approx(g.centre_at(aperture), abs=0.002)
 
 
 def test_the_grip_is_cached_as_solved(tmp_path, monkeypatch):
@@ -45,7 +47,8 @@ def test_the_grip_is_cached_as_solved(tmp_path, monkeypatch):
         grip.cache_clear()
     assert list(tmp_path.glob("grips/gripper-*.npz"))
     for a, b in ((solved, first), (solved, cached)):
-        assert all(np.array_equal(getattr(a, f), getattr(b, f)) for f in ("apertures", "fingers", "centre", "axis"))
+        fields = ("apertures", "fingers", "centre", "axis", "midpoints")
+        assert all(np.array_equal(getattr(a, f), getattr(b, f)) for f in fields)
         assert (a.reach, a.squeeze, a.embodiment) == (b.reach, b.squeeze, b.embodiment)
 
 
@@ -55,7 +58,7 @@ def test_the_grip_goes_where_it_is_asked(embodiment):
     planner = Planner(env, grip(embodiment), np.random.default_rng(0))
     centre, yaw = np.array([0.1, -0.05, 0.04]), 0.7
     pose = planner.hand_at(centre, yaw, 0.05)
-    assert pose.rotation @ planner.grip.centre + pose.position == pytest.approx(centre)
+    assert pose.rotation @ planner.grip.centre_at(0.05) + pose.position == pytest.approx(centre)
     axis = pose.rotation @ planner.grip.axis
     assert axis == pytest.approx([np.cos(yaw), np.sin(yaw), 0.0], abs=1e-9)
     assert pose.rotation @ planner.grip.approach == pytest.approx([0.0, 0.0, -1.0], abs=1e-9)
