@@ -64,21 +64,6 @@ def object_points_at(points: np.ndarray, pose: np.ndarray | None) -> np.ndarray:
     return moved.astype(np.float32)
 
 
-def pick_device(name: str):
-    """``auto``: CUDA when present, else CPU; ``cuda`` / ``cuda:N`` must be available."""
-    import torch
-
-    if name == "auto":
-        name = "cuda" if torch.cuda.is_available() else "cpu"
-    if name.startswith("cuda"):
-        if not torch.cuda.is_available():
-            raise InputError(f"--device {name}: CUDA is not available on this machine; use --device cpu or auto")
-        return torch.device(name)
-    if name != "cpu":
-        raise InputError(f"--device must be auto, cpu, cuda or cuda:N, got {name!r}")
-    return torch.device("cpu")
-
-
 def default_out(store_url: str) -> str:
     """``<stem>.pred.zarr`` beside a local store (``demos.jaas.zarr`` -> ``demos.pred.zarr``); for a remote URL,
     in the working directory."""
@@ -175,6 +160,7 @@ def predict_store(
             raise InputError(f"{store_url}: the store has no data/image; the checkpoint's policy needs one image per "
                              "frame (both backbones read the image)")  # fmt: skip
         from advdex_common.policy import CheckpointPolicy, load_checkpoint
+        from advdex_common.policy.device import pick_device
 
         target = pick_device(device)
         policy = CheckpointPolicy(load_checkpoint(ckpt, use_ema=True), seed=seed, device=target)

@@ -11,10 +11,10 @@ import torch
 from advdex_common.errors import InputError
 from advdex_common.files import write_atomic
 from advdex_common.policy import load_checkpoint
+from advdex_common.policy.device import pick_device
 from advdex_train.config import MixtureEntry
 from advdex_train.data import read_windows
 from advdex_train.diagnostics import linear_probe, silhouette, single_threaded
-from advdex_train.distributed import pick_device
 from advdex_train.mixture import open_mixture
 
 FEATURE_KEYS = ("z", "domain", "domain_names", "store", "episode", "frame")

@@ -14,6 +14,8 @@ from advdex_eval.planner.plans import PLANS
 from advdex_eval.planner.skills import Planner
 from advdex_eval.runner.registry import PolicyContext
 
+RIGHT_HAND = jaas.mask_of("right")
+
 
 class ScriptedPolicy:
     """Plays the task's plan for the bound env: each ``act`` returns the rest of the plan's current block (at
@@ -41,7 +43,7 @@ class ScriptedPolicy:
             raise RuntimeError("the scripted policy needs the env (bind_env) before reset")
         self.planner = Planner(self.env, self.grip, self.rng)
         self.blocks = PLANS[task](self.planner, self.env.info)
-        self.block, self.start, self.last = np.empty((0, jaas.HAND_DIM)), 0.0, None
+        self.block, self.start = np.empty((0, jaas.HAND_DIM)), 0.0
 
     def act(self, observation: Mapping) -> tuple[np.ndarray, np.ndarray]:
         time = float(observation["time"])
@@ -49,10 +51,9 @@ class ScriptedPolicy:
         rows = self.block[done:]
         if not len(rows):
             self.block = next(self.blocks, None)
-            if self.block is None:
+            if self.block is None:  # the plan is over: hold the last pose
                 self.block = self.planner.hold(1.0)
-                self.blocks = iter(())
             self.start, rows = time, self.block
         chunk = np.zeros((len(rows), jaas.JAAS_DIM), np.float32)
         chunk[:, jaas.hand_slice("right")] = rows
-        return chunk, jaas.mask_of("right")
+        return chunk, RIGHT_HAND

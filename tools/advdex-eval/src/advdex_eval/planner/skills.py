@@ -39,8 +39,8 @@ class Planner:
     """One trial's planning state: the env (privileged simulator state), the embodiment's grip, the trial's
     rng (timing and small noise) and the last commanded hand pose."""
 
-    def __init__(self, env, grip: Grip, rng: np.random.Generator, noise: float = 1.0):
-        self.env, self.grip, self.rng, self.noise = env, grip, rng, noise
+    def __init__(self, env, grip: Grip, rng: np.random.Generator):
+        self.env, self.grip, self.rng = env, grip, rng
         self.hz = 1.0 / (env.substeps * env.timestep)
         hand = np.asarray(env.observation()["state"], float)[jaas.hand_slice("right")]
         rotation, position = jaas_to_wrist(hand)
@@ -119,13 +119,13 @@ class Planner:
     # ------------------------------------------------------------------ moves
 
     def jitter(self, scale: float = 0.002) -> np.ndarray:
-        return self.rng.normal(0.0, scale * self.noise, 3)
+        return self.rng.normal(0.0, scale, 3)
 
     def go(self, target: HandPose, seconds: float | None = None) -> np.ndarray:
         """Rows moving the hand to ``target`` in about ``seconds`` (default: from the distance), timing varied."""
         if seconds is None:
             seconds = max(0.6, np.linalg.norm(target.position - self.pose.position) / SPEED)
-        seconds *= 1.0 + self.noise * self.rng.uniform(-0.1, 0.2)
+        seconds *= 1.0 + self.rng.uniform(-0.1, 0.2)
         rows = interpolate(self.pose, target, round(seconds * self.hz))
         self.pose = target
         return rows
