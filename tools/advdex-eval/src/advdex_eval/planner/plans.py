@@ -13,6 +13,7 @@ from advdex_eval.tasks.grasp_single import in_receptacle
 
 UP = np.array([0.0, 0.0, 1.0])
 TALL = 0.08  # m: objects taller than this are grasped near their top, from above
+BOTTLE_GRASP = 0.07  # m over a bottle's bottom: the middle of its body, near its centre of mass
 LONG = 0.12  # m: objects longer than this are turned along the box before they are put in
 
 
@@ -55,7 +56,7 @@ def align(p: Planner, body: str, key: str | None, direction: np.ndarray) -> Rows
     turn = np.arctan2(direction[1], direction[0]) - np.arctan2(length[1], length[0])
     turn = (turn + np.pi / 2) % np.pi - np.pi / 2
     p.yaw += turn
-    yield p.go(p.hand_at(p.grip_centre(), p.yaw), max(0.4, abs(turn)))
+    yield p.go(p.held_at(p.grip_centre()), max(0.4, abs(turn)))
 
 
 def pick_and_place(p: Planner, info: dict) -> Rows:
@@ -69,8 +70,10 @@ def pick_all(p: Planner, info: dict) -> Rows:
 
 
 def stand_bottle(p: Planner, body: str, xy, floor: float, over: float) -> Rows:
-    """Pick the bottle near its top, carry it upright, set it down standing on ``floor`` at ``xy``, let go."""
-    yield from p.pick(body, height=grasp_height(p, body, below_top=0.035), lift=max(0.12, over + 0.02))
+    """Pick the bottle from the side (its fingers stacked along it: it does not swing in the grip), carry it
+    upright, set it down standing on ``floor`` at ``xy``, let go."""
+    bottom = float(p.points(body)[:, 2].min())
+    yield from p.pick(body, height=bottom + BOTTLE_GRASP, lift=max(0.12, over + 0.02), side=True)
     yield from p.place(body, xy, floor=floor, over=over, drop=0.004)
     yield p.hold(1.5)
 

@@ -23,6 +23,7 @@ SPEED = 0.25  # m/s, the wrist's mean speed on long moves
 YAWS = np.radians(np.arange(0, 360, 15))
 CLEARANCE = 0.05  # m above whatever the hand passes over
 LOW = 0.5  # the grip centre's height as a fraction of the object's (0.42, under the equator: no better)
+TURN_HEIGHT = 0.12  # m over the pre-grasp pose where the hand turns sideways
 PALM_GAP = 0.01  # m the palm keeps above an object's top when grasping
 CARRY_SPEED = 0.15  # m/s, the wrist's mean speed carrying an object
 SECTION = 0.03  # m: the length of a section of an object tried for a grasp when the whole is too wide
@@ -45,6 +46,7 @@ class Planner:
         hand = np.asarray(env.observation()["state"], float)[jaas.hand_slice("right")]
         rotation, position = jaas_to_wrist(hand)
         self.pose = HandPose(rotation, position, hand[jaas.FINGER_JOINTS])
+        self.yaw, self.side, self.picked = 0.0, False, None  # the last grasp, and the last pick's arguments
 
     # ------------------------------------------------------------------ geometry
 
@@ -70,14 +72,31 @@ class Planner:
         position = np.asarray(centre, float) - rotation @ self.grip.centre_at(aperture)
         return HandPose(rotation, position, fingers, aperture)
 
-    def comfort(self, yaw: float) -> float:
-        """How far the forearm (canonical +X) points forward (+x) at ``yaw``: lower is more natural."""
-        return float(self.hand_at(np.zeros(3), yaw).rotation[0, 0])
+    def side_turn(self, yaw: float) -> np.ndarray:
+        """The turn (about the grip's horizontal axis at ``yaw``) that makes the grip approach sideways, with
+        the hand's thumb side (canonical +Z: the index finger over the ring finger) up."""
+        axis = np.array([np.cos(yaw), np.sin(yaw), 0.0])
+        turns = [rotation_about(axis, s * np.pi / 2) for s in (1, -1)]
+        return max(turns, key=lambda turn: self.hand_at(np.zeros(3), yaw, turn=turn).rotation[2, 2])
 
-    def grasp_of(self, points: np.ndarray, height: float | None = None) -> tuple[np.ndarray, float, float]:
+    def turn_of(self, yaw: float, side: bool) -> np.ndarray | None:
+        return self.side_turn(yaw) if side else None
+
+    def approach_of(self, yaw: float, side: bool) -> np.ndarray:
+        """The world direction the grip approaches along at ``yaw`` (down, or sideways for a side grasp)."""
+        turn = self.turn_of(yaw, side)
+        return DOWN if turn is None else turn @ DOWN
+
+    def comfort(self, yaw: float, side: bool = False) -> float:
+        """How far the forearm (canonical +X) points forward (+x) at ``yaw``: lower is more natural."""
+        return float(self.hand_at(np.zeros(3), yaw, turn=self.turn_of(yaw, side)).rotation[0, 0])
+
+    def grasp_of(self, points: np.ndarray, height: float | None = None,
+                 side: bool = False) -> tuple[np.ndarray, float, float]:  # fmt: skip
         """Where and how to pinch an object given its world points: (centre, yaw, width across the pinch). The
         centre is at the middle of the object's height (at least 1.2 cm up, at most 3 cm under its top) or at
-        ``height``; the yaw makes the object narrowest across the pinch, then the forearm most natural."""
+        ``height``; the yaw makes the object narrowest across the pinch, then the forearm most natural (for a
+        grasp from above, or from the side with ``side``)."""
         bottom, top = points[:, 2].min(), points[:, 2].max()
         if height is None:
             z = np.clip(bottom + LOW * (top - bottom), bottom + 0.012, max(top - 0.03, bottom + 0.012))
@@ -95,11 +114,11 @@ class Planner:
         for offset in SECTIONS:  # a section is pinched across the object's length only
             part = band if offset is None else band[np.abs(along - offset) < SECTION / 2]
             yaws = YAWS if offset is None else (across, across + np.pi)
-            if len(part) >= 10 and (found := self._pinch(part, z, yaws)) is not None:
+            if len(part) >= 10 and (found := self._pinch(part, z, yaws, side)) is not None:
                 return found
         raise RuntimeError(f"the object is wider than the {self.grip.embodiment} grip opens")
 
-    def _pinch(self, band: np.ndarray, z: float, yaws) -> tuple[np.ndarray, float, float] | None:
+    def _pinch(self, band: np.ndarray, z: float, yaws, side: bool) -> tuple[np.ndarray, float, float] | None:
         """The best pinch of one horizontal band of points at height z over ``yaws``, or None if none fits."""
         centre = np.array([*band[:, :2].mean(axis=0), z])
         best = None
@@ -111,7 +130,7 @@ class Planner:
                 continue
             middle = centre.copy()  # the middle of the extent across the pinch, the mean along the other way
             middle[:2] += ((across.max() + across.min()) / 2 - centre[:2] @ u) * u
-            cost = width + 0.03 * self.comfort(yaw)
+            cost = width + 0.03 * self.comfort(yaw, side)
             if best is None or cost < best[0]:
                 best = (cost, middle, float(yaw), width)
         return None if best is None else best[1:]
@@ -136,28 +155,53 @@ class Planner:
     # ------------------------------------------------------------------ skills
 
     def pick(self, body: str, key: str | None = None, lift: float = 0.12, height: float | None = None,
-             tries: int = 3) -> Rows:  # fmt: skip
-        """Approach from above with the grip pre-shaped, descend, close, lift ``lift`` metres; when the object
-        did not come up with the hand (closed loop: it slipped or was pushed), open, back off and grasp again
-        from where it lies, up to ``tries`` times."""
-        self.picked = (body, key, lift, height)
+             side: bool = False, tries: int = 3) -> Rows:  # fmt: skip
+        """Approach with the grip pre-shaped (from above, or with ``side`` from beside the object, coming in
+        along the grip's approach), close, lift ``lift`` metres; when the object did not come up with the hand
+        (closed loop: it slipped or was pushed), open, back off and grasp again from where it lies, up to
+        ``tries`` times."""
+        self.picked = (body, key, lift, height, side)
         for attempt in range(tries):
             points = self.points(body, key)
             bottom = float(points[:, 2].min())
-            centre, yaw, width = self.grasp_of(points, height)
-            above = centre + [0, 0, points[:, 2].max() - centre[2] + CLEARANCE]
-            self.yaw = yaw
-            opened = self.grip.posture(min(width + 0.035, self.grip.max_aperture))
+            centre, yaw, width = self.grasp_of(points, height, side)
             if attempt:
-                yield self.go(self.pose.but(fingers=self.grip.open_fingers, aperture=None), 0.4)
-                yield self.go(self.pose.but(position=self.pose.position + [0, 0, 0.06]), 0.5)
-            yield self.go(self.hand_at(above + self.jitter(), yaw, fingers=opened))
-            yield self.go(self.hand_at(centre + self.jitter(0.001), yaw, fingers=opened), 0.8)
-            yield self.go(self.hand_at(centre, yaw, width - self.grip.squeeze), 0.5)
+                yield from self.release(0.06)
+            self.yaw, self.side = yaw, side
+            opened = self.grip.posture(min(width + 0.035, self.grip.max_aperture))
+            if side:  # flat: nothing stands off the palm on the way in; the fingers wrap the object
+                opened = self.grip.open_fingers
+            approach = self.approach_of(yaw, side)
+            if side:  # a power grasp: the object against the palm, the fingers wrap past its middle
+                half = np.ptp(points @ approach) / 2
+                centre = centre + approach * (self.grip.reach - half - PALM_GAP)
+            ready = centre - approach * (np.ptp(points @ approach) / 2 + 0.03) if side else centre
+            above = ready + [0, 0, points[:, 2].max() - ready[2] + CLEARANCE]
+            if side:  # turn sideways high over the object: the hand turns about its wrist, its fingers sweep
+                high = [*self.pose.position[:2], max(self.pose.position[2], above[2] + TURN_HEIGHT)]
+                yield self.go(self.pose.but(position=np.array(high)))
+                yield self.go(self.held_at(above + [0, 0, TURN_HEIGHT], fingers=opened))
+            yield self.go(self.held_at(above + self.jitter(), fingers=opened))
+            if side and width + 0.035 > self.grip.max_aperture:
+                yield self.go(self.held_at(ready + self.jitter(0.001), fingers=opened), 0.8)
+            yield self.go(self.held_at(centre + self.jitter(0.001), fingers=opened), 0.8)
+            yield self.go(self.held_at(centre, width - self.grip.squeeze), 0.5)
             yield self.hold(0.3)
             yield self.go(self.pose.but(position=self.pose.position + [0, 0, lift]), 1.2)
             if self.points(body, key)[:, 2].min() > bottom + 0.5 * lift or not self.on_table(body, key):
                 return
+
+    def held_at(self, centre, aperture: float | None = None, fingers: np.ndarray | None = None) -> HandPose:
+        """hand_at with the last grasp's yaw and approach (from above or from the side)."""
+        return self.hand_at(centre, self.yaw, aperture, self.turn_of(self.yaw, self.side), fingers)
+
+    def release(self, back: float = 0.12) -> Rows:
+        """Open the hand and back off ``back`` metres: up, or first out along the approach after a side grasp."""
+        yield self.go(self.pose.but(fingers=self.grip.open_fingers, aperture=None), 0.5)
+        if self.side:
+            out = -self.approach_of(self.yaw, True) * 0.06
+            yield self.go(self.pose.but(position=self.pose.position + out), 0.6)
+        yield self.go(self.pose.but(position=self.pose.position + [0, 0, back]), 0.8)
 
     def on_table(self, body: str, key: str | None = None) -> bool:
         """Whether the object is still on the table (within it and not fallen off), i.e. worth grasping."""
@@ -178,16 +222,14 @@ class Planner:
             points, centre = self.points(body, key), self.grip_centre()
             below = centre[2] - points[:, 2].min()  # from the object's bottom up to the grip centre
             target = np.array([*(np.asarray(xy[:2]) + centre[:2] - points[:, :2].mean(0)), 0.0])
-            carry = self.hand_at(target + [0, 0, max(over, points[:, 2].min()) + below] + self.jitter(), self.yaw)
+            carry = self.held_at(target + [0, 0, max(over, points[:, 2].min()) + below] + self.jitter())
             yield self.go(carry, max(1.0, np.linalg.norm(carry.position - self.pose.position) / CARRY_SPEED))
-            if self.holding(body, key) or not self.on_table(body, key) or not hasattr(self, "picked"):
+            if self.holding(body, key) or not self.on_table(body, key) or self.picked is None:
                 break
-            picked_body, picked_key, lift, height = self.picked
-            yield from self.pick(body, key, lift, height if picked_body == body else None)
-        yield self.go(self.hand_at(target + [0, 0, floor + drop + below], self.yaw), 0.9)
-        opened = self.hand_at(target + [0, 0, floor + drop + below], self.yaw, fingers=self.grip.open_fingers)
-        yield self.go(opened, 0.5)
-        yield self.go(self.pose.but(position=self.pose.position + [0, 0, 0.12]), 0.8)
+            picked_body, picked_key, lift, height, side = self.picked
+            yield from self.pick(body, key, lift, height if picked_body == body else None, side)
+        yield self.go(self.held_at(target + [0, 0, floor + drop + below]), 0.9)
+        yield from self.release()
 
     def grip_centre(self) -> np.ndarray:
         """The grip centre of the last commanded pose (at its aperture), in the world."""

@@ -37,7 +37,7 @@ def style(embodiment: str, skin_tone: int = 0) -> Style:
         if not 0 <= skin_tone < len(SKIN_TONES):
             raise InputError(f"skin_tone must be in 0..{len(SKIN_TONES) - 1}, got {skin_tone}")
         skin = {"rgba": _rgba(SKIN_TONES[skin_tone]), "specular": "0.15", "shininess": "0.2"}
-        return Style({"skin": skin}, "skin", "skin", kp=1.0, kv=0.01)
+        return Style({"skin": skin}, "skin", "skin", kp=3.0, kv=0.03)
     if embodiment == "dexh13":
         grey = {"rgba": "0.62 0.64 0.67 1", "specular": "0.4", "shininess": "0.4"}
         pad = {"rgba": "0.12 0.12 0.13 1", "specular": "0.1", "shininess": "0.1"}
