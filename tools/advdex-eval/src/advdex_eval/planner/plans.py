@@ -138,7 +138,7 @@ def pour_water(p: Planner, info: dict) -> Rows:
     bowl = np.asarray(info["bowl"]["pos"], float)
     body = info["target"]
     yield from p.pick(body, info["target_object"], height=grasp_height(p, body, info["target_object"], 0.025),
-                      lift=0.16)  # fmt: skip
+                      lift=0.16, power=False)  # fmt: skip
     cup = p.points(body, info["target_object"])[:, :2].mean(0)
     toward = (bowl[:2] - cup) / np.linalg.norm(bowl[:2] - cup)
     yaw = np.arctan2(toward[1], toward[0])

@@ -25,6 +25,7 @@ CLEARANCE = 0.05  # m above whatever the hand passes over
 LOW = 0.5  # the grip centre's height as a fraction of the object's (0.42, under the equator: no better)
 TURN_HEIGHT = 0.12  # m over the pre-grasp pose where the hand turns sideways
 PALM_GAP = 0.01  # m the palm keeps above an object's top when grasping
+WRAP_MARGIN = 0.01  # m: an object within this of the grip's widest is wrapped (a power grasp), not pinched
 CARRY_SPEED = 0.15  # m/s, the wrist's mean speed carrying an object
 SECTION = 0.03  # m: the length of a section of an object tried for a grasp when the whole is too wide
 SECTIONS = (None, *(s * d for d in np.arange(0.01, 0.065, 0.01) for s in (-1, 1)))  # offsets from its middle
@@ -155,12 +156,14 @@ class Planner:
     # ------------------------------------------------------------------ skills
 
     def pick(self, body: str, key: str | None = None, lift: float = 0.12, height: float | None = None,
-             side: bool = False, tries: int = 3) -> Rows:  # fmt: skip
+             side: bool = False, power: bool | None = None, tries: int = 3) -> Rows:  # fmt: skip
         """Approach with the grip pre-shaped (from above, or with ``side`` from beside the object, coming in
-        along the grip's approach), close, lift ``lift`` metres; when the object did not come up with the hand
+        along the grip's approach), close, lift ``lift`` metres. A side grasp is a power grasp (the hand comes in
+        flat, the object against its palm, the fingers wrap it); from above it is one when ``power`` or (None)
+        when the object is too wide for a pinch, else a pinch. When the object did not come up with the hand
         (closed loop: it slipped or was pushed), open, back off and grasp again from where it lies, up to
         ``tries`` times."""
-        self.picked = (body, key, lift, height, side)
+        self.picked = (body, key, lift, height, side, power)
         for attempt in range(tries):
             points = self.points(body, key)
             bottom = float(points[:, 2].min())
@@ -169,8 +172,8 @@ class Planner:
                 yield from self.release(0.06)
             self.yaw, self.side = yaw, side
             opened = self.grip.posture(min(width + 0.035, self.grip.max_aperture))
-            if side:  # flat: nothing stands off the palm on the way in; the fingers wrap the object
-                opened = self.grip.open_fingers
+            if side or (width + WRAP_MARGIN > self.grip.max_aperture if power is None else power):
+                opened = self.grip.open_fingers  # flat: nothing stands off the palm on the way in
             approach = self.approach_of(yaw, side)
             if side:  # a power grasp: the object against the palm, the fingers wrap past its middle
                 half = np.ptp(points @ approach) / 2
@@ -182,7 +185,7 @@ class Planner:
                 yield self.go(self.pose.but(position=np.array(high)))
                 yield self.go(self.held_at(above + [0, 0, TURN_HEIGHT], fingers=opened))
             yield self.go(self.held_at(above + self.jitter(), fingers=opened))
-            if side and width + 0.035 > self.grip.max_aperture:
+            if side:
                 yield self.go(self.held_at(ready + self.jitter(0.001), fingers=opened), 0.8)
             yield self.go(self.held_at(centre + self.jitter(0.001), fingers=opened), 0.8)
             yield self.go(self.held_at(centre, width - self.grip.squeeze), 0.5)
@@ -226,8 +229,8 @@ class Planner:
             yield self.go(carry, max(1.0, np.linalg.norm(carry.position - self.pose.position) / CARRY_SPEED))
             if self.holding(body, key) or not self.on_table(body, key) or self.picked is None:
                 break
-            picked_body, picked_key, lift, height, side = self.picked
-            yield from self.pick(body, key, lift, height if picked_body == body else None, side)
+            picked_body, picked_key, lift, height, side, power = self.picked
+            yield from self.pick(body, key, lift, height if picked_body == body else None, side, power)
         yield self.go(self.held_at(target + [0, 0, floor + drop + below]), 0.9)
         yield from self.release()
 
