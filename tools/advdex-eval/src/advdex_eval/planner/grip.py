@@ -67,6 +67,11 @@ class Grip:
         return np.array([np.interp(aperture, self.apertures, self.midpoints[:, k]) for k in range(3)])
 
     @property
+    def wraps(self) -> bool:
+        """Whether several fingers oppose the thumb (a hand, which can wrap an object), not one (a gripper)."""
+        return len(OPPOSITION[self.embodiment][1]) > 1
+
+    @property
     def max_aperture(self) -> float:
         return float(self.apertures[-1])
 

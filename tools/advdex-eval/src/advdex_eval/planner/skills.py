@@ -28,6 +28,9 @@ PALM_GAP = 0.01  # m the palm keeps above an object's top when grasping
 WRAP_MARGIN = 0.01  # m: an object within this of the grip's widest is wrapped (a power grasp), not pinched
 CARRY_SPEED = 0.15  # m/s, the wrist's mean speed carrying an object
 SECTION = 0.03  # m: the length of a section of an object tried for a grasp when the whole is too wide
+WIDE_MARGIN = 0.02  # m: a band within this of a two-finger grip's widest is compared with its sections
+ELONGATED = 0.10  # m: only an object at least this long is pinched by a section rather than whole
+OFF_MIDDLE = 0.5  # m of width a section's distance from the middle counts as
 SECTIONS = (None, *(s * d for d in np.arange(0.01, 0.065, 0.01) for s in (-1, 1)))  # offsets from its middle
 
 
@@ -106,18 +109,25 @@ class Planner:
             z = height
         band = points[np.abs(points[:, 2] - z) < 0.015]
         band = band if len(band) >= 10 else points
-        # the whole band first; if it is too wide, sections of it along its length, nearest its middle first
-        # (a doll's legs or head, not its arms)
+        # the whole band first; if it is too wide, sections of it along its length (a doll's legs or torso, not
+        # its arms): for a hand the one nearest the middle (its fingers wrap what they reach), for a two-finger
+        # grip the narrowest, a section's distance from the middle counted as width (OFF_MIDDLE)
         middle = band[:, :2].mean(axis=0)
         length = np.linalg.svd(band[:, :2] - middle, full_matrices=False)[2][0]
         along = (band[:, :2] - middle) @ length
         across = np.arctan2(length[1], length[0]) + np.pi / 2
+        found = []  # (cost, pinch) of a two-finger grip's candidates
         for offset in SECTIONS:  # a section is pinched across the object's length only
             part = band if offset is None else band[np.abs(along - offset) < SECTION / 2]
             yaws = YAWS if offset is None else (across, across + np.pi)
-            if len(part) >= 10 and (found := self._pinch(part, z, yaws, side)) is not None:
-                return found
-        raise RuntimeError(f"the object is wider than the {self.grip.embodiment} grip opens")
+            if len(part) >= 10 and (pinch := self._pinch(part, z, yaws, side)) is not None:
+                roomy = pinch[2] + WIDE_MARGIN <= self.grip.max_aperture or np.ptp(along) < ELONGATED
+                if self.grip.wraps or (offset is None and roomy):
+                    return pinch
+                found.append((pinch[2] + OFF_MIDDLE * abs(offset or 0.0), pinch))
+        if not found:
+            raise RuntimeError(f"the object is wider than the {self.grip.embodiment} grip opens")
+        return min(found, key=lambda f: f[0])[1]
 
     def _pinch(self, band: np.ndarray, z: float, yaws, side: bool) -> tuple[np.ndarray, float, float] | None:
         """The best pinch of one horizontal band of points at height z over ``yaws``, or None if none fits."""
