@@ -145,11 +145,11 @@ def pour_water(p: Planner, info: dict) -> Rows:
     yaw = min((yaw, yaw + np.pi), key=p.comfort)
     centre = p.grip_centre()
     yield p.go(p.hand_at(centre, yaw), 0.8)  # a turn about the vertical through the grip, the cup with it
-    over = np.array([*(bowl[:2] - toward * 0.05), bowl[2] + info["bowl"]["height"] + 0.13])
+    over = np.array([*(bowl[:2] - toward * 0.05), bowl[2] + info["bowl"]["height"] + 0.11])
     yield p.go(p.hand_at(over, yaw))
     axis = np.cross(UP, [*toward, 0.0])
-    for angle in (1.2, 2.3):
-        yield p.go(p.hand_at(over, yaw, turn=rotation_about(axis, angle)), 1.2)
+    for angle, seconds in ((1.2, 2.0), (2.3, 1.5)):  # slowly at first: the balls flow out, not splash
+        yield p.go(p.hand_at(over, yaw, turn=rotation_about(axis, angle)), seconds)
     yield p.hold(1.5)
 
 
