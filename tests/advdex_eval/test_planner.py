@@ -64,6 +64,33 @@ def test_the_grip_goes_where_it_is_asked(embodiment):
     assert pose.rotation @ planner.grip.approach == pytest.approx([0.0, 0.0, -1.0], abs=1e-9)
 
 
+@pytest.mark.parametrize("embodiment", EMBODIMENTS)
+def test_a_side_grasp_comes_in_level_with_the_thumb_side_up(embodiment):
+    env = TaskEnv("move_bottle", embodiment, render=False)
+    planner = Planner(env, grip(embodiment), np.random.default_rng(0))
+    centre, yaw = np.array([0.1, -0.05, 0.07]), -0.4
+    pose = planner.hand_at(centre, yaw, 0.05, turn=planner.side_turn(yaw))
+    assert pose.rotation @ planner.grip.centre_at(0.05) + pose.position == pytest.approx(centre)
+    approach = pose.rotation @ planner.grip.approach
+    assert approach == pytest.approx(planner.approach_of(yaw, side=True), abs=1e-9)
+    assert abs(approach[2]) < 1e-9 and abs(approach @ [np.cos(yaw), np.sin(yaw), 0.0]) < 1e-9
+    if planner.grip.wraps:  # canonical +Z (the thumb's side of the palm) up; a gripper's jaw axis is Z
+        assert pose.rotation[2, 2] > 0.9
+
+
+def test_a_gripper_takes_the_doll_by_a_narrow_section_a_hand_wraps_its_middle():
+    env = TaskEnv("box_doll", "gripper", render=False)
+    env.reset(protocol("box_doll", 0)[0])
+    widths = {}
+    for embodiment in ("gripper", "dexh13"):
+        planner = Planner(env, grip(embodiment), np.random.default_rng(0))
+        points = planner.points(env.info["target"], env.info["target_object"])
+        centre, _, widths[embodiment] = planner.grasp_of(points)
+        offset = np.linalg.norm(centre[:2] - points[:, :2].mean(0))
+    assert widths["gripper"] < 0.05 < 0.065 < widths["dexh13"]  # the arms make the doll 7.4 cm across
+    assert offset < 0.025
+
+
 def scripted_trial(task: str, embodiment: str, number: int = 0) -> dict:
     env = TaskEnv(task, embodiment, render=False)
     policy = ScriptedPolicy(PolicyContext(embodiment, (task,), 10.0, 0))
@@ -72,7 +99,14 @@ def scripted_trial(task: str, embodiment: str, number: int = 0) -> dict:
 
 @pytest.mark.parametrize(
     ("task", "embodiment"),
-    [("grasp_single", "gripper"), ("pour_water", "gripper"), ("push_cube", "dexh13"), ("press_button", "mano")],
+    [
+        ("grasp_single", "gripper"),
+        ("pour_water", "gripper"),
+        ("push_cube", "dexh13"),
+        ("press_button", "mano"),
+        ("move_bottle", "dexh13"),
+        ("box_doll", "gripper"),
+    ],
 )
 def test_scripted_trials_succeed(task, embodiment):
     record = scripted_trial(task, embodiment)

@@ -161,8 +161,8 @@ def _palm_depth(hand: _Posable, direction: np.ndarray = PALM_NORMAL) -> float:
 
 def squeeze(model: mujoco.MjModel) -> float:
     """How far past contact a grip closes: inversely to the finger servos' mean stiffness (kp), within
-    [0.04, 0.07] m (measured: DexH13, kp 3, holds best at 0.04, 16/20 against 10/20 at 0.07; the human hand,
-    kp 1, at 0.07; the gripper's 40 N saturate either way)."""
+    [0.04, 0.07] m (measured with the DexH13, kp 3: 16/20 held at 0.04 against 10/20 at 0.07; the human hand,
+    kp 3 as well, gets 0.04; the gripper's 40 N saturate either way)."""
     return float(np.clip(0.12 / model.actuator_gainprm[:, 0].mean(), 0.04, 0.07))
 
 

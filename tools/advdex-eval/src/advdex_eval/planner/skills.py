@@ -78,7 +78,8 @@ class Planner:
 
     def side_turn(self, yaw: float) -> np.ndarray:
         """The turn (about the grip's horizontal axis at ``yaw``) that makes the grip approach sideways, with
-        the hand's thumb side (canonical +Z: the index finger over the ring finger) up."""
+        the hand's thumb side (canonical +Z: the index finger over the ring finger) up (a gripper's jaw axis is
+        canonical Z: either turn)."""
         axis = np.array([np.cos(yaw), np.sin(yaw), 0.0])
         turns = [rotation_about(axis, s * np.pi / 2) for s in (1, -1)]
         return max(turns, key=lambda turn: self.hand_at(np.zeros(3), yaw, turn=turn).rotation[2, 2])
