@@ -81,14 +81,14 @@ def test_a_side_grasp_comes_in_level_with_the_thumb_side_up(embodiment):
 def test_a_gripper_takes_the_doll_by_a_narrow_section_a_hand_wraps_its_middle():
     env = TaskEnv("box_doll", "gripper", render=False)
     env.reset(protocol("box_doll", 0)[0])
-    widths = {}
+    widths, offsets = {}, {}
     for embodiment in ("gripper", "dexh13"):
         planner = Planner(env, grip(embodiment), np.random.default_rng(0))
         points = planner.points(env.info["target"], env.info["target_object"])
         centre, _, widths[embodiment] = planner.grasp_of(points)
-        offset = np.linalg.norm(centre[:2] - points[:, :2].mean(0))
+        offsets[embodiment] = np.linalg.norm(centre[:2] - points[:, :2].mean(0))
     assert widths["gripper"] < 0.05 < 0.065 < widths["dexh13"]  # the arms make the doll 7.4 cm across
-    assert offset < 0.025
+    assert 0.015 < offsets["gripper"] < 0.045 and offsets["dexh13"] < 0.025  # past the arms / over them
 
 
 def scripted_trial(task: str, embodiment: str, number: int = 0) -> dict:
