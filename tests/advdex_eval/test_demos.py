@@ -202,9 +202,11 @@ def test_video_demos_differ_from_glove_by_the_noise_and_jaas_map_masks_dropped_f
     from advdex_common.store import open_store
     from jaas_map.convert import ConvertOptions, convert
 
-    seed = 3  # its episode 0 has dropped frames (the dropouts are seeded per episode)
+    for seed in range(8):  # the first seed whose episode 0 has dropped frames (they are seeded per episode)
+        video_record, video, _ = record_one(tmp_path / f"v{seed}", "human", "video", seed)
+        if (~video["valid"]).any():
+            break
     glove_record, glove, _ = record_one(tmp_path / "g", "human", "glove", seed)
-    video_record, video, _ = record_one(tmp_path / "v", "human", "video", seed)
     assert len(glove["transl"]) == len(video["transl"])  # the same episode: the camera does not move the physics
     valid = video["valid"]
     assert valid.dtype == bool and valid[0] and (~valid).any()
@@ -217,7 +219,7 @@ def test_video_demos_differ_from_glove_by_the_noise_and_jaas_map_masks_dropped_f
     shift = np.linalg.norm(video["camera_pose"][:3] - glove["camera_pose"][:3])
     assert 0.001 < shift <= 2 * np.sqrt(3) * VIDEO_NOISE.camera_position_sd_m + 1e-6  # the camera was moved
     assert np.abs(video["images"][0].astype(int) - glove["images"][0].astype(int)).mean() > 1
-    store = open_store(convert([str(tmp_path / "v" / video_record["file"])], str(tmp_path / "v.zarr"),
+    store = open_store(convert([str(tmp_path / f"v{seed}" / video_record["file"])], str(tmp_path / "v.zarr"),
                                ConvertOptions(source="mano", quiet=True)))  # fmt: skip
     mask = store.load("jaas_mask")
     assert not mask[~valid].any() and mask[valid][:, :54].all()

@@ -142,7 +142,7 @@ class FaultyPolicy(GoalPolicy):
 
 class SlowPolicy(GoalPolicy):
     def act(self, observation):
-        time.sleep(0.05)
+        time.sleep(0.1)  # the interrupted run must still be running when the signal comes
         return super().act(observation)
 
 
@@ -401,7 +401,7 @@ def _wait_for_records(out: Path, n: int, process) -> None:
 @pytest.mark.parametrize("how", ["SIGINT", "SIGTERM", "SIGKILL"])  # to the whole process group, as Ctrl-C does
 def test_interrupted_runs_write_what_finished_and_killed_runs_leave_no_half_file(tmp_path, how):
     out = tmp_path / "out"
-    process = _start_driver(tmp_path, out, noise="0.5")  # 0.15 s a trial
+    process = _start_driver(tmp_path, out, noise="0.5")  # 0.3 s a trial: 40 of them
     _wait_for_records(out, 2, process)
     os.killpg(process.pid, getattr(signal, how))
     code = process.wait(30)
@@ -409,7 +409,8 @@ def test_interrupted_runs_write_what_finished_and_killed_runs_leave_no_half_file
         assert code == -signal.SIGKILL
         assert not (out / "trials.jsonl").exists() and not (out / "summary.json").exists()
         return
-    assert code == 130 and "Traceback" not in (errors := process.stderr.read()), errors
+    errors = process.stderr.read()
+    assert code == 130 and "Traceback" not in errors, (code, errors)
     _, summary, records = read_results(str(out))
     assert summary["interrupted"] and not summary["complete"] and 2 <= summary["n_done"] < 40
     assert len(records) == summary["n_done"] and not list(out.glob(".*"))
