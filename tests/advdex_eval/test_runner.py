@@ -142,7 +142,7 @@ class FaultyPolicy(GoalPolicy):
 
 class SlowPolicy(GoalPolicy):
     def act(self, observation):
-        time.sleep(0.1)  # the interrupted run must still be running when the signal comes
+        time.sleep(0.05)
         return super().act(observation)
 
 
@@ -371,7 +371,8 @@ def test_same_seed_same_trials_any_worker_count_and_merged_shards_equal_the_whol
 
 
 DRIVER = """
-import sys
+import signal, sys
+signal.signal(signal.SIGINT, signal.default_int_handler)  # as in a terminal: a shell's background job ignores it
 sys.path.insert(0, {root!r})
 from tests.advdex_eval.test_runner import RUN, TASKS, config, plan
 from advdex_eval.runner.run import evaluate
@@ -401,7 +402,7 @@ def _wait_for_records(out: Path, n: int, process) -> None:
 @pytest.mark.parametrize("how", ["SIGINT", "SIGTERM", "SIGKILL"])  # to the whole process group, as Ctrl-C does
 def test_interrupted_runs_write_what_finished_and_killed_runs_leave_no_half_file(tmp_path, how):
     out = tmp_path / "out"
-    process = _start_driver(tmp_path, out, noise="0.5")  # 0.3 s a trial: 40 of them
+    process = _start_driver(tmp_path, out, noise="0.5")  # 0.15 s a trial
     _wait_for_records(out, 2, process)
     os.killpg(process.pid, getattr(signal, how))
     code = process.wait(30)
