@@ -84,9 +84,9 @@ class Grip:
 # the distal joint with the middle one); the thumb's nine slots are free.
 FINGER_LEVELS = (("mcp.z",), ("pip.z", "dip.z"))
 THUMB_SLOTS = tuple(f"thumb.{joint}.{axis}" for joint in ("cmc", "mcp", "ip") for axis in "xyz")
-# m from the palm's underside to the grip centre, tried deepest first: the first whose grip still opens to WIDEST
-# (a deeper grip holds taller and rounder objects lower; 0.065 opened the human hand but held worse: 4/20)
-CLEARANCES = (0.05,)
+# m from the palm's underside to the grip centre, so that an object as wide as the grip clears the palm (a deeper
+# grip holds taller and rounder objects lower; 0.065 opened the human hand but held worse: 4/20)
+CLEARANCE = 0.05
 # The solve starts from two thumb postures, the lower cost kept: alongside the palm, and flexed across it
 THUMB_OPPOSED = {"thumb.cmc.y": -0.3, "thumb.cmc.z": 1.3, "thumb.mcp.y": -1.3, "thumb.ip.y": -1.0}
 THUMB_SEED = {"thumb.cmc.z": 0.5, "thumb.mcp.y": -0.5, "thumb.mcp.z": 0.2, "thumb.ip.y": -0.3, "thumb.ip.z": 0.2}
@@ -228,11 +228,8 @@ def solve_grip(embodiment: str) -> Grip:
     for k, slot in enumerate(THUMB_SLOTS):
         opposed[len(FINGER_LEVELS) + k] = THUMB_OPPOSED.get(slot, 0.0)
     starts = (seed, np.clip(opposed, lower, upper))
-    for depth in palm + np.array(CLEARANCES):  # the deepest grip that still opens to the widest objects
-        widest = min((solve(WIDEST, s, None, depth) for s in starts), key=lambda result: result.cost).x
-        t, f = hand.tips(matrix @ widest)
-        if np.linalg.norm(f - t) > WIDEST - 0.006:
-            break
+    depth = palm + CLEARANCE
+    widest = min((solve(WIDEST, s, None, depth) for s in starts), key=lambda result: result.cost).x
     t, f = hand.tips(matrix @ widest)
     centre, axis = (t + f) / 2, (f - t) / np.linalg.norm(f - t)
     postures, reached, midpoints, v = [], [], [], widest

@@ -185,11 +185,12 @@ class Planner:
             opened = self.grip.posture(min(width + 0.035, self.grip.max_aperture))
             if side or (width + WRAP_MARGIN > self.grip.max_aperture if power is None else power):
                 opened = self.grip.open_fingers  # flat: nothing stands off the palm on the way in
-            approach = self.approach_of(yaw, side)
+            ready = centre
             if side:  # a power grasp: the object against the palm, the fingers wrap past its middle
+                approach = self.approach_of(yaw, side)
                 half = np.ptp(points @ approach) / 2
                 centre = centre + approach * (self.grip.reach - half - PALM_GAP)
-            ready = centre - approach * (np.ptp(points @ approach) / 2 + 0.03) if side else centre
+                ready = centre - approach * (half + 0.03)
             above = ready + [0, 0, points[:, 2].max() - ready[2] + CLEARANCE]
             if side:  # turn sideways high over the object: the hand turns about its wrist, its fingers sweep
                 high = [*self.pose.position[:2], max(self.pose.position[2], above[2] + TURN_HEIGHT)]
