@@ -280,6 +280,27 @@ def test_float32_torch_and_numpy_dtypes(fn, kind, out_trailing):
     _close(out_torch32.numpy(), expected, atol=1e-4)
 
 
+def _edge_inputs() -> dict[str, np.ndarray]:
+    """Identity, angle pi, tiny angles and gimbal lock, in every input form."""
+    aa = np.array([[0.0, 0.0, 0.0], [0.0, math.pi, 0.0], [math.pi, 0.0, 0.0], [1e-5, -2e-5, 0.0], [0.0, 0.0, -math.pi]])
+    eulers = np.array([[0.3, math.pi / 2, -0.7], [-1.0, -math.pi / 2, 2.0], [0.0, 0.0, 0.0], [math.pi, 0.1, -math.pi]])
+    matrices = np.concatenate([Rotation.from_rotvec(aa).as_matrix(), Rotation.from_euler("XYZ", eulers).as_matrix()])
+    return {
+        "axis_angle": aa,
+        "quat": np.array([[1.0, 0, 0, 0], [0.0, 1, 0, 0], [-1.0, 0, 0, 0], [0.0, 0, 0, -2], [1e-4, 1, 0, 0]]),
+        "matrix": matrices,
+        "r6d": np.array([[1.0, 0, 0, 0, 1, 0], [2.0, 0, 0, 1, 1e-3, 0], [0.0, 0, 1, 1, 0, 0]]),
+        "euler_xyz": eulers,
+    }
+
+
+@pytest.mark.parametrize(("fn", "kind", "out_trailing"), FUNCTIONS, ids=FUNCTION_IDS)
+def test_numpy_and_torch_give_the_same_rotations(fn, kind, out_trailing):
+    """The one implementation runs on two array libraries: they agree on random and edge inputs."""
+    for x in (_sample_inputs(np.random.default_rng(2), (64,))[kind], _edge_inputs()[kind]):
+        _close(fn(x), fn(torch.from_numpy(x)).numpy(), atol=1e-12)
+
+
 def test_wrong_trailing_shape_is_an_input_error():
     with pytest.raises(InputError, match=r"axis_angle_to_matrix: axis-angle must have shape \[\.\.\., 3\]"):
         rot.axis_angle_to_matrix(np.zeros((2, 4)))

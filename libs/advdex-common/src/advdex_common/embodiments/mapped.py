@@ -7,6 +7,7 @@ every embodiment's hand the same way. Files are described in docs/embodiments.md
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -75,6 +76,10 @@ class MappedHand(Embodiment):
                 self.offset[i] = m.offset
                 self.mask[i] = True
         self.side_sign = {"right": np.ones(n_slots), "left": _mirror_signs()}
+        # read-only: load_mapping hands the same instance to every caller of an unchanged file
+        for array in (self.lower, self.upper, self.gain, self.offset, self.mask, wrist_rotation, wrist_xyz,
+                      *self.wrist_in_canonical["left"], *self.side_sign.values()):  # fmt: skip
+            array.flags.writeable = False
 
     def hand_mask(self, side: str) -> np.ndarray:
         return self.mask.copy()
@@ -112,11 +117,25 @@ def _mirror_signs() -> np.ndarray:
     return signs
 
 
+# libyaml's parser where PyYAML was built with it (its wheels are): the pure-Python one takes 25 ms a hand file
+_YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
 def load_mapping(path: str | Path) -> MappedHand:
-    """Read and check a mapping file; every problem is an InputError naming the file and the entry."""
+    """Read and check a mapping file; every problem is an InputError naming the file and the entry. A file
+    read before and unchanged since (same size and modification time) gives the same (immutable) hand."""
     path = Path(path)
     try:
-        spec = yaml.safe_load(path.read_text())
+        stat = path.stat()
+    except FileNotFoundError:
+        raise InputError(f"{path}: mapping file not found") from None
+    return _load_mapping(path, stat.st_mtime_ns, stat.st_size)
+
+
+@functools.lru_cache(maxsize=32)
+def _load_mapping(path: Path, mtime_ns: int, size: int) -> MappedHand:
+    try:
+        spec = yaml.load(path.read_text(), Loader=_YAML_LOADER)
     except FileNotFoundError:
         raise InputError(f"{path}: mapping file not found") from None
     except yaml.YAMLError as err:
