@@ -10,6 +10,9 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported: it picks its GL backend then
 
 import functools
+import importlib.util
+import subprocess
+import sys
 
 import mujoco
 import numpy as np
@@ -197,3 +200,14 @@ def test_a_scripted_gripper_stacks_the_bottle_for_1_s():
     assert not ok and "rested on the rack" in why
     gripper.go(above_rack - [0.15, 0, 0], 0.08, 6)
     assert env.success() == (True, None)
+
+
+@pytest.mark.skipif(importlib.util.find_spec("triton") is None, reason="triton is not installed")
+def test_torch_can_load_triton_after_the_env_rendered():
+    """llvmpipe and triton each carry an LLVM: triton imported after a render used to kill the process (a
+    transformers text encoder loaded after an env rendered, as a notebook or a test run does)."""
+    if rendering_error():
+        pytest.skip(rendering_error())
+    script = "from advdex_eval.env import TaskEnv; TaskEnv('push_cube').render(); import triton; print('alive')"
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
+    assert (done.returncode, done.stdout.strip()) == (0, "alive"), done.stderr[-2000:]

@@ -20,15 +20,11 @@ class Camera:
         self.size, self.model, self.renderer = size, None, None
 
     def __call__(self, env) -> np.ndarray:
-        import mujoco
-
         if env.model is not self.model:
+            from advdex_eval.sim.render import offscreen_renderer
+
             self.close()
-            buffer = env.model.vis.global_
-            buffer.offwidth, buffer.offheight = max(buffer.offwidth, self.size), max(buffer.offheight, self.size)
-            self.renderer = mujoco.Renderer(env.model, self.size, self.size)
-            self.renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = bool(getattr(env, "shadows", False))
-            self.renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
+            self.renderer = offscreen_renderer(env.model, self.size, bool(getattr(env, "shadows", False)))
             self.model = env.model
         self.renderer.update_scene(env.data, camera="main")
         return self.renderer.render()

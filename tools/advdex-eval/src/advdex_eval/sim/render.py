@@ -1,0 +1,33 @@
+"""Offscreen renderers, made in one place.
+
+Mesa's software renderer (llvmpipe, what MUJOCO_GL=egl uses on a machine without a GPU) and triton (which torch
+imports lazily, e.g. when transformers loads the policy's text encoder) each carry their own LLVM: importing
+triton in a process where llvmpipe has already run kills it with a segmentation fault (MuJoCo 4.0.1, Mesa EGL,
+triton 3.9), while the other order works. So triton, when it is installed, is imported before the first renderer
+is made (0.2 s, once per process).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+
+import mujoco
+
+
+@functools.cache
+def _import_triton_first() -> None:
+    with contextlib.suppress(ImportError):
+        import triton  # noqa: F401
+
+
+def offscreen_renderer(model: mujoco.MjModel, size: int, shadows: bool = False) -> mujoco.Renderer:
+    """A ``size`` x ``size`` renderer of ``model``, shadows as asked and reflections off (software rendering is
+    several times slower with them); the model's offscreen buffer is enlarged to fit."""
+    _import_triton_first()
+    buffer = model.vis.global_
+    buffer.offwidth, buffer.offheight = max(buffer.offwidth, size), max(buffer.offheight, size)
+    renderer = mujoco.Renderer(model, size, size)
+    renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = bool(shadows)
+    renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
+    return renderer
