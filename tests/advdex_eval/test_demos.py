@@ -14,7 +14,6 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-import functools
 import importlib
 import io
 import json
@@ -37,6 +36,7 @@ from advdex_eval.runner.execute import run_trial
 from advdex_eval.runner.plan import Trial
 from advdex_eval.runner.registry import POLICIES, PolicyContext, PolicyEntry, PolicySpec
 from advdex_eval.runner.workers import WorkerConfig
+from advdex_eval.sim.render import rendering_error
 from advdex_eval.tasks import TASKS, protocol
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -55,17 +55,6 @@ CLI = (f"{sys.executable} -c \"import sys; sys.path.insert(0, '{ROOT}'); "
 def press_registered(monkeypatch):
     monkeypatch.syspath_prepend(str(ROOT))  # the spawned workers import the policy by name
     monkeypatch.setitem(POLICIES, "press", PolicyEntry(TARGET, None, "presses the button (tests)"))
-
-
-@functools.cache
-def rendering_error() -> str | None:
-    import mujoco
-
-    try:
-        mujoco.Renderer(mujoco.MjModel.from_xml_string("<mujoco><worldbody/></mujoco>"), 8, 8).close()
-    except Exception as err:
-        return f"offscreen rendering unavailable (MUJOCO_GL={os.environ.get('MUJOCO_GL')}): {err}"
-    return None
 
 
 @pytest.fixture(autouse=True)

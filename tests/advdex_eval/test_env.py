@@ -9,7 +9,6 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported: it picks its GL backend then
 
-import functools
 import importlib.util
 import subprocess
 import sys
@@ -23,19 +22,9 @@ from advdex_common import jaas
 from advdex_common.errors import InputError
 from advdex_eval.env import TaskEnv
 from advdex_eval.sim import EMBODIMENTS
+from advdex_eval.sim.render import rendering_error
 from advdex_eval.tasks import TrialSpec, protocol
 from advdex_eval.tasks.base import home_native
-
-
-@functools.cache
-def rendering_error() -> str | None:
-    """Why offscreen rendering does not work here, or None."""
-    try:
-        renderer = mujoco.Renderer(mujoco.MjModel.from_xml_string("<mujoco><worldbody/></mujoco>"), 8, 8)
-        renderer.close()
-    except Exception as err:  # no EGL (or other GL) context on this machine
-        return f"offscreen rendering unavailable (MUJOCO_GL={os.environ.get('MUJOCO_GL')}): {err}"
-    return None
 
 
 def needs_rendering():

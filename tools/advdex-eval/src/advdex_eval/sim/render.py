@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import os
 
 import mujoco
 
@@ -31,3 +32,13 @@ def offscreen_renderer(model: mujoco.MjModel, size: int, shadows: bool = False) 
     renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = bool(shadows)
     renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
     return renderer
+
+
+@functools.cache
+def rendering_error() -> str | None:
+    """Why offscreen rendering does not work in this process (no EGL or other GL context), or None."""
+    try:
+        offscreen_renderer(mujoco.MjModel.from_xml_string("<mujoco><worldbody/></mujoco>"), 8).close()
+    except Exception as err:
+        return f"offscreen rendering unavailable (MUJOCO_GL={os.environ.get('MUJOCO_GL')}): {err}"
+    return None
