@@ -104,7 +104,7 @@ def _unstack(x) -> tuple:
 
 def _rotation_op(name: str, trailing: tuple[int, ...]) -> Callable:
     """Check the input's trailing shape and run ``fn(x, xp)`` with the array functions of its library (numpy in
-    float64, in cache-sized blocks)."""
+    float64, in cache-sized blocks). Compositions call the unchecked ``fn.__wrapped__(x, xp)`` of each other."""
 
     def decorate(fn: Callable) -> Callable:
         def check(shape) -> None:
@@ -212,14 +212,14 @@ def matrix_to_quat(R, xp):
 @_rotation_op("axis-angle", (3,))
 def axis_angle_to_matrix(aa, xp):
     """Axis-angle ``[..., 3]`` -> rotation matrix ``[..., 3, 3]``."""
-    return quat_to_matrix(axis_angle_to_quat(aa))
+    return quat_to_matrix.__wrapped__(axis_angle_to_quat.__wrapped__(aa, xp), xp)
 
 
 @_rotation_op("rotation matrix", (3, 3))
 def matrix_to_axis_angle(R, xp):
     """Rotation matrix ``[..., 3, 3]`` -> axis-angle ``[..., 3]``, angle in [0, pi] (via the quaternion, so
     accurate near pi; at exactly pi either of the two equivalent vectors)."""
-    return quat_to_axis_angle(matrix_to_quat(R))
+    return quat_to_axis_angle.__wrapped__(matrix_to_quat.__wrapped__(R, xp), xp)
 
 
 @_rotation_op("rotation matrix", (3, 3))
@@ -271,10 +271,10 @@ def matrix_to_euler_xyz(R, xp):
 @_rotation_op("axis-angle", (3,))
 def axis_angle_to_euler_xyz(aa, xp):
     """Axis-angle ``[..., 3]`` -> intrinsic XYZ Euler angles ``[..., 3]``."""
-    return matrix_to_euler_xyz(axis_angle_to_matrix(aa))
+    return matrix_to_euler_xyz.__wrapped__(axis_angle_to_matrix.__wrapped__(aa, xp), xp)
 
 
 @_rotation_op("Euler angles", (3,))
 def euler_xyz_to_axis_angle(euler, xp):
     """Intrinsic XYZ Euler angles ``[..., 3]`` -> axis-angle ``[..., 3]``, angle in [0, pi]."""
-    return matrix_to_axis_angle(euler_xyz_to_matrix(euler))
+    return matrix_to_axis_angle.__wrapped__(euler_xyz_to_matrix.__wrapped__(euler, xp), xp)
