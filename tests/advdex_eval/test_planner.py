@@ -3,18 +3,24 @@ fixed centre and axis, the grip is put where asked, and scripted trials succeed 
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
+from advdex_common import jaas, rotations
+from advdex_common.embodiments import mano, mapped
 from advdex_common.errors import InputError
 from advdex_eval.env import TaskEnv
 from advdex_eval.planner import ScriptedPolicy
-from advdex_eval.planner.grip import _Posable, grip, solve_grip
-from advdex_eval.planner.skills import Planner
+from advdex_eval.planner.grip import _Posable, _solver_sources, grip, solve_grip
+from advdex_eval.planner.skills import Planner, round_outline
 from advdex_eval.runner.execute import run_trial
 from advdex_eval.runner.plan import Trial
 from advdex_eval.runner.registry import PolicyContext, resolve_policy
+from advdex_eval.sim import hand_model, mjcf
 from advdex_eval.tasks import protocol
+from advdex_eval.tasks.objects import CATALOGUE
 
 EMBODIMENTS = ("gripper", "dexh13", "mano")
 
@@ -50,6 +56,33 @@ def test_the_grip_is_cached_as_solved(tmp_path, monkeypatch):
         fields = ("apertures", "fingers", "centre", "axis", "midpoints")
         assert all(np.array_equal(getattr(a, f), getattr(b, f)) for f in fields)
         assert (a.reach, a.squeeze, a.embodiment) == (b.reach, b.squeeze, b.embodiment)
+
+
+def test_the_grip_cache_is_keyed_by_the_code_the_solve_runs():
+    # a grip solved by older rotations code (0.002 rad away) changed 3 of 20 human box_doll trials
+    sources = set(_solver_sources())
+    for module in (rotations, jaas, mano, mapped, hand_model, mjcf):
+        assert Path(module.__file__) in sources, module.__name__
+
+
+@pytest.mark.parametrize("embodiment", ("dexh13", "mano"))
+def test_the_opposed_thumb_stands_on_the_grip_axis_the_fingers_open(embodiment):
+    g = grip(embodiment)
+    opposed = g.thumb_opposed()
+    thumb_slots = slice(0, 9)  # thumb.cmc, thumb.mcp, thumb.ip x 3 axes
+    assert jaas.joint_index("thumb.cmc") == 0 and jaas.joint_index("thumb.ip") == 2
+    assert np.array_equal(opposed[9:], g.open_fingers[9:])
+    assert np.array_equal(opposed[thumb_slots], g.fingers[-1][thumb_slots])
+    hand = _Posable(embodiment)
+    thumb, _ = hand.tips(opposed)
+    off_axis = (thumb - g.centre) - ((thumb - g.centre) @ g.axis) * g.axis
+    assert np.linalg.norm(off_axis) < 0.01  # flat, the human thumb stands 15 cm off to the side
+    assert (thumb - g.centre) @ g.axis < -0.03  # on the thumb's side, clear of a 6 cm object
+
+
+def test_a_ball_and_an_upright_can_are_round_a_doll_and_a_block_are_not():
+    outline = {key: round_outline(CATALOGUE[key].points) for key in ("yellow_ball", "blue_can", "red_block", "doll")}
+    assert outline == {"yellow_ball": True, "blue_can": True, "red_block": False, "doll": False}
 
 
 @pytest.mark.parametrize("embodiment", EMBODIMENTS)

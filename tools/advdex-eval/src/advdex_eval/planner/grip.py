@@ -66,6 +66,14 @@ class Grip:
             return self.centre
         return np.array([np.interp(aperture, self.apertures, self.midpoints[:, k]) for k in range(3)])
 
+    def thumb_opposed(self) -> np.ndarray:
+        """The open hand with the thumb opposed as in the widest grip: a power grasp from above comes down
+        like this, so that closing moves the thumb along the grip's axis, not in from the side."""
+        fingers = self.open_fingers.copy()
+        thumb = slice(jaas.joint_index("thumb.cmc") * 3, (jaas.joint_index("thumb.ip") + 1) * 3)
+        fingers[thumb] = self.fingers[-1][thumb]
+        return fingers
+
     @property
     def wraps(self) -> bool:
         """Whether several fingers oppose the thumb (a hand, which can wrap an object), not one (a gripper)."""
@@ -170,7 +178,7 @@ def squeeze(model: mujoco.MjModel) -> float:
 def grip(embodiment: str) -> Grip:
     """The embodiment's grip: solved once per machine and kept in the cache directory (``ADVDEX_CACHE``, else
     ``$XDG_CACHE_HOME/advdex``, else ``~/.cache/advdex``) under a key of everything it depends on (the hand's
-    MJCF, its mapping file, this module's code), so that a process does not spend the solve's 20-60 s again."""
+    MJCF, its mapping file, the code of the solve), so that a process does not spend the solve's 20-60 s again."""
     path = _cache_path(embodiment)
     try:
         with np.load(path, allow_pickle=False) as saved:
@@ -191,10 +199,20 @@ def grip(embodiment: str) -> Grip:
     return found
 
 
+def _solver_sources() -> list[Path]:
+    """The code a solve runs: this module, the simulator models and advdex-common's JAAS, rotations, kinematics
+    and embodiments (a change anywhere in them can move the solved postures, and a trial with them)."""
+    common = Path(jaas.__file__).parent
+    sim = Path(hand_spec.__code__.co_filename).parent
+    return [Path(__file__), *sorted(sim.glob("*.py")), *sorted(common.glob("*.py")),
+            *sorted((common / "embodiments").glob("*.py"))]  # fmt: skip
+
+
 def _cache_path(embodiment: str) -> Path:
     root = os.environ.get("ADVDEX_CACHE") or Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "advdex"
     digest = hashlib.sha256(hand_spec(embodiment).to_xml().encode())
-    digest.update(Path(__file__).read_bytes())
+    for source in _solver_sources():
+        digest.update(source.read_bytes())
     if embodiment != "mano":
         digest.update(shipped_mapping(embodiment).read_bytes())
     return Path(root) / "grips" / f"{embodiment}-{digest.hexdigest()[:16]}.npz"

@@ -27,11 +27,20 @@ TURN_HEIGHT = 0.12  # m over the pre-grasp pose where the hand turns sideways
 PALM_GAP = 0.01  # m the palm keeps above an object's top when grasping
 WRAP_MARGIN = 0.01  # m: an object within this of the grip's widest is wrapped (a power grasp), not pinched
 CARRY_SPEED = 0.15  # m/s, the wrist's mean speed carrying an object
+ROUND = 0.8  # an outline whose narrowest width is over this fraction of its widest is round
 SECTION = 0.03  # m: the length of a section of an object tried for a grasp when the whole is too wide
 WIDE_MARGIN = 0.02  # m: a band within this of a two-finger grip's widest is compared with its sections
 ELONGATED = 0.10  # m: only an object at least this long is pinched by a section rather than whole
 OFF_MIDDLE = 0.5  # m of width a section's distance from the middle counts as
 SECTIONS = (None, *(s * d for d in np.arange(0.01, 0.065, 0.01) for s in (-1, 1)))  # offsets from its middle
+
+
+def round_outline(points: np.ndarray) -> bool:
+    """Whether an object's outline seen from above is about as wide every way (a ball, an upright can), not
+    elongated (a doll): nothing on it faces a push from the side squarely, so it rolls or slides away from one."""
+    xy = points[:, :2] - points[:, :2].mean(axis=0)
+    widths = [np.ptp(xy @ [np.cos(yaw), np.sin(yaw)]) for yaw in YAWS[: len(YAWS) // 2]]
+    return min(widths) > ROUND * max(widths)
 
 
 def rotation_about(axis: np.ndarray, angle: float) -> np.ndarray:
@@ -96,16 +105,16 @@ class Planner:
         """How far the forearm (canonical +X) points forward (+x) at ``yaw``: lower is more natural."""
         return float(self.hand_at(np.zeros(3), yaw, turn=self.turn_of(yaw, side)).rotation[0, 0])
 
-    def grasp_of(self, points: np.ndarray, height: float | None = None,
-                 side: bool = False) -> tuple[np.ndarray, float, float]:  # fmt: skip
+    def grasp_of(self, points: np.ndarray, height: float | None = None, side: bool = False,
+                 palm_gap: float = PALM_GAP) -> tuple[np.ndarray, float, float]:  # fmt: skip
         """Where and how to pinch an object given its world points: (centre, yaw, width across the pinch). The
-        centre is at the middle of the object's height (at least 1.2 cm up, at most 3 cm under its top) or at
-        ``height``; the yaw makes the object narrowest across the pinch, then the forearm most natural (for a
-        grasp from above, or from the side with ``side``)."""
+        centre is at the middle of the object's height (at least 1.2 cm up, at most 3 cm under its top, the palm
+        at least ``palm_gap`` over the top) or at ``height``; the yaw makes the object narrowest across the
+        pinch, then the forearm most natural (for a grasp from above, or from the side with ``side``)."""
         bottom, top = points[:, 2].min(), points[:, 2].max()
         if height is None:
             z = np.clip(bottom + LOW * (top - bottom), bottom + 0.012, max(top - 0.03, bottom + 0.012))
-            z = min(max(z, top - self.grip.reach + PALM_GAP), top - 0.01)  # the palm stays above the top
+            z = min(max(z, top - self.grip.reach + palm_gap), top - 0.01)
         else:
             z = height
         band = points[np.abs(points[:, 2] - z) < 0.015]
@@ -181,10 +190,16 @@ class Planner:
             centre, yaw, width = self.grasp_of(points, height, side)
             if attempt:
                 yield from self.release(0.06)
-            self.yaw, self.side = yaw, side
             opened = self.grip.posture(min(width + 0.035, self.grip.max_aperture))
-            if side or (width + WRAP_MARGIN > self.grip.max_aperture if power is None else power):
+            if side:
                 opened = self.grip.open_fingers  # flat: nothing stands off the palm on the way in
+            elif width + WRAP_MARGIN > self.grip.max_aperture if power is None else power:
+                # a power grasp from above: the palm comes down onto the object's top, the fingers open flat;
+                # a round object's is met with the thumb already opposed (closing moves it along the grip's
+                # axis: swept in from the side, it rolled a ball out of the grip, DexH13 17/20 -> 20/20)
+                opened = self.grip.thumb_opposed() if round_outline(points) else self.grip.open_fingers
+                centre, yaw, width = self.grasp_of(points, height, side, palm_gap=0.0)
+            self.yaw, self.side = yaw, side
             ready = centre
             if side:  # a power grasp: the object against the palm, the fingers wrap past its middle
                 approach = self.approach_of(yaw, side)
