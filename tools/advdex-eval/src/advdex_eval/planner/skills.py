@@ -258,6 +258,11 @@ class Planner:
                 break
             picked_body, picked_key, lift, height, side, power = self.picked
             yield from self.pick(body, key, lift, height if picked_body == body else None, side, power)
+        # the object may have shifted in the grip on the way: put it over xy again from where it hangs now
+        points, centre = self.points(body, key), self.grip_centre()
+        below = centre[2] - points[:, 2].min()
+        target = np.array([*(np.asarray(xy[:2]) + centre[:2] - points[:, :2].mean(0)), 0.0])
+        yield self.go(self.held_at([*target[:2], centre[2]]), 0.4)
         yield self.go(self.held_at(target + [0, 0, floor + drop + below]), 0.9)
         yield from self.release()
 
