@@ -79,6 +79,20 @@ def test_state_round_trips_the_hand_pose(embodiment):
     np.testing.assert_allclose(state[mask][:9], expected[mask][:9], atol=5e-3)
 
 
+def test_the_hand_moves_smoothly_between_control_steps():
+    # its targets ramp over each step: it is still moving at the commanded speed when the step ends (set at once,
+    # the wrist reached each target within 30 ms and stood still until the next)
+    env = TaskEnv("push_cube", "dexh13", render=False)
+    env.reset(protocol("push_cube", 0)[0])
+    native, speeds = env.hand.read_native(env.data).copy(), []
+    for _ in range(12):  # 0.15 m/s along x
+        native[0] += 0.015
+        env.step(native)
+        speeds.append(env.data.qvel[env.hand.dofs[0]])
+    assert np.median(speeds[4:]) == pytest.approx(0.15, rel=0.2)
+    np.testing.assert_allclose(env.data.mocap_pos[env.hand.mocap], native[:3])  # the command, at the step's end
+
+
 def test_reset_is_deterministic_from_the_spec():
     needs_rendering()
     with TaskEnv("grasp_single", "dexh13", variant="unseen_env") as env:

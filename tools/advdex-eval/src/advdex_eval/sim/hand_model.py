@@ -84,6 +84,20 @@ class HandModel:
         """Drive the hand toward a pose: the wrist's mocap target and the position actuators' controls."""
         self._set_target(data, *self._split(native))
 
+    def targets(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The hand's targets now (copies): wrist position, wrist quaternion (w first), actuator controls."""
+        return data.mocap_pos[self.mocap].copy(), data.mocap_quat[self.mocap].copy(), data.ctrl[self.ctrl].copy()
+
+    def blend_targets(self, data: mujoco.MjData, start: tuple, end: tuple, fraction: float) -> None:
+        """Set the targets ``fraction`` of the way from ``start`` to ``end`` (two ``targets``): positions and
+        controls linearly, the quaternion normalised along the shorter arc."""
+        (p0, q0, u0), (p1, q1, u1) = start, end
+        q1 = q1 if q0 @ q1 >= 0 else -q1
+        quat = q0 + fraction * (q1 - q0)
+        data.mocap_pos[self.mocap] = p0 + fraction * (p1 - p0)
+        data.mocap_quat[self.mocap] = quat / np.linalg.norm(quat)
+        data.ctrl[self.ctrl] = u0 + fraction * (u1 - u0)
+
     def read_native(self, data: mujoco.MjData) -> np.ndarray:
         """The hand's native vector now: its wrist frame from the root body's pose, joints from qpos."""
         rotation, position = data.xmat[self.root].reshape(3, 3), data.xpos[self.root]
