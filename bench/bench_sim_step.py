@@ -100,8 +100,7 @@ def main() -> None:
         for setting, data in zip(settings, datas, strict=True):
             samples, shadow_size, shadows, reflections = setting
             start, cpu_start = time.perf_counter(), time.process_time()
-            hand.command(data, pose(hand, k))
-            mujoco.mj_step(model, data, nstep=PHYSICS_STEPS)
+            hand.drive(model, data, pose(hand, k), PHYSICS_STEPS)  # TaskEnv.step's physics: targets ramped
             physics = time.perf_counter()
             if made:
                 renderer = made[samples, shadow_size]

@@ -23,10 +23,6 @@ from advdex_eval.sim.render import offscreen_renderer
 from advdex_eval.tasks import TrialSpec, get_task, protocol
 from advdex_eval.tasks.base import HAND_PREFIX, LOOKS, camera_pose, pose
 
-# Hand target updates per control step: the wrist target and finger set-points move from the last command to the
-# new one in this many even steps (100 Hz at 10 Hz control). Set all at once, the 10 Hz command jerked the wrist
-# at up to 149 m/s^2 in a 0.15 m/s move (9 m/s^2 ramped) and shook held objects out of the hands.
-COMMAND_UPDATES = 10
 CAMERA_JITTER_STREAM = 0x43414D  # "CAM": the jitter's own random stream, so the scene's draws do not change
 
 
@@ -68,8 +64,6 @@ class TaskEnv:
         self.embodiment_name, self.variant, self.image_size = embodiment, variant, int(image_size)
         self.embodiment = get_embodiment(embodiment)
         self.substeps, self.timestep = round(ratio), 1.0 / physics_hz
-        updates = min(COMMAND_UPDATES, self.substeps)
-        self._ramp = [len(part) for part in np.array_split(np.arange(self.substeps), updates)]  # steps per update
         self.rendering, self.shadows = render, shadows
         if camera_jitter is not None and (len(camera_jitter) != 2 or min(camera_jitter) < 0):
             raise InputError(f"camera_jitter must be (position_sd_m, angle_sd_deg) >= 0, got {camera_jitter}")
@@ -112,17 +106,9 @@ class TaskEnv:
         self.model.cam_pos[camera], self.model.cam_quat[camera] = camera_pose(tuple(self.camera_shift))
 
     def step(self, native) -> dict:
-        """One control step: command the hand, its targets ramped from the last command to this one over the
-        step's physics steps (COMMAND_UPDATES updates, as a robot's low-level controller interpolates a policy's
-        set-points), update the task's monitor; the observation."""
-        start = self.hand.targets(self.data)
-        self.hand.command(self.data, native)
-        end = self.hand.targets(self.data)
-        done = 0
-        for steps in self._ramp:
-            done += steps
-            self.hand.blend_targets(self.data, start, end, done / self.substeps)
-            mujoco.mj_step(self.model, self.data, nstep=steps)
+        """One control step: drive the hand to ``native`` over the physics steps (its targets ramped from the last
+        command, HandModel.drive), update the task's monitor; the observation."""
+        self.hand.drive(self.model, self.data, native, self.substeps)
         self.task.update(self.model, self.data, self.info)
         return self.observation()
 

@@ -12,6 +12,11 @@ from advdex_common.errors import InputError
 from advdex_eval.sim.mjcf import WRIST_JOINT, WRIST_TARGET
 from advdex_eval.sim.trees import hand_description
 
+# Hand target updates per control step (drive): the wrist target and finger set-points move from the last command
+# to the new one in this many even steps (100 Hz at 10 Hz control). Set all at once, the 10 Hz command jerked the
+# wrist at up to 149 m/s^2 in a 0.15 m/s move (9 m/s^2 ramped) and shook held objects out of the hands.
+COMMAND_UPDATES = 10
+
 
 class HandModel:
     """A hand of ``embodiment`` ("mano", "dexh13", "gripper") and ``side`` inside a compiled model, its names
@@ -83,6 +88,18 @@ class HandModel:
     def command(self, data: mujoco.MjData, native) -> None:
         """Drive the hand toward a pose: the wrist's mocap target and the position actuators' controls."""
         self._set_target(data, *self._split(native))
+
+    def drive(self, model: mujoco.MjModel, data: mujoco.MjData, native, steps: int) -> None:
+        """Run ``steps`` physics steps driving the hand to ``native``: its targets ramp from the last command to
+        this one in COMMAND_UPDATES even updates and end on it, as a low-level controller interpolates a policy's
+        set-points (one control step of TaskEnv)."""
+        start = self.targets(data)
+        self.command(data, native)
+        end, done = self.targets(data), 0
+        for part in np.array_split(np.arange(steps), min(COMMAND_UPDATES, steps)):
+            done += len(part)
+            self.blend_targets(data, start, end, done / steps)
+            mujoco.mj_step(model, data, nstep=len(part))
 
     def targets(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The hand's targets now (copies): wrist position, wrist quaternion (w first), actuator controls."""
