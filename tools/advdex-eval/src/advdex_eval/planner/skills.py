@@ -246,8 +246,9 @@ class Planner:
     def place(self, body: str, xy, floor: float, over: float, key: str | None = None, drop: float = 0.015,
               tries: int = 3) -> Rows:  # fmt: skip
         """Carry the held object over ``xy`` with its bottom ``over`` metres up (slowly: the grip is only as
-        strong as the hand), lower it until its bottom is ``drop`` above ``floor``, open, retreat up. An object
-        dropped on the way is picked again (as the last ``pick`` did) and carried again, up to ``tries``."""
+        strong as the hand), put it over ``xy`` again from where it hangs in the grip now, lower it until its
+        bottom is ``drop`` above ``floor``, open, retreat up. An object dropped on the way is picked again (as the
+        last ``pick`` did) and carried again, up to ``tries``."""
         for _ in range(tries):
             points, centre = self.points(body, key), self.grip_centre()
             below = centre[2] - points[:, 2].min()  # from the object's bottom up to the grip centre
