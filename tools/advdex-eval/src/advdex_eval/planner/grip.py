@@ -200,8 +200,9 @@ def grip(embodiment: str) -> Grip:
 
 
 def _solver_sources() -> list[Path]:
-    """The code a solve runs: this module, the simulator models and advdex-common's JAAS, rotations, kinematics
-    and embodiments (a change anywhere in them can move the solved postures, and a trial with them)."""
+    """The code a solve may run: this module, the simulator package, and advdex-common's top-level modules (JAAS,
+    rotations, kinematics among them) and embodiments (a change in them can move the solved postures, and a
+    trial with them)."""
     common = Path(jaas.__file__).parent
     sim = Path(hand_spec.__code__.co_filename).parent
     return [Path(__file__), *sorted(sim.glob("*.py")), *sorted(common.glob("*.py")),

@@ -250,22 +250,24 @@ class Planner:
         bottom is ``drop`` above ``floor``, open, retreat up. An object dropped on the way is picked again (as the
         last ``pick`` did) and carried again, up to ``tries``."""
         for _ in range(tries):
-            points, centre = self.points(body, key), self.grip_centre()
-            below = centre[2] - points[:, 2].min()  # from the object's bottom up to the grip centre
-            target = np.array([*(np.asarray(xy[:2]) + centre[:2] - points[:, :2].mean(0)), 0.0])
-            carry = self.held_at(target + [0, 0, max(over, points[:, 2].min()) + below] + self.jitter())
+            target, below, bottom = self.hanging_over(body, key, xy)
+            carry = self.held_at(target + [0, 0, max(over, bottom) + below] + self.jitter())
             yield self.go(carry, max(1.0, np.linalg.norm(carry.position - self.pose.position) / CARRY_SPEED))
             if self.holding(body, key) or not self.on_table(body, key) or self.picked is None:
                 break
             picked_body, picked_key, lift, height, side, power = self.picked
             yield from self.pick(body, key, lift, height if picked_body == body else None, side, power)
-        # the object may have shifted in the grip on the way: put it over xy again from where it hangs now
-        points, centre = self.points(body, key), self.grip_centre()
-        below = centre[2] - points[:, 2].min()
-        target = np.array([*(np.asarray(xy[:2]) + centre[:2] - points[:, :2].mean(0)), 0.0])
-        yield self.go(self.held_at([*target[:2], centre[2]]), 0.4)
+        target, below, _ = self.hanging_over(body, key, xy)  # it may have shifted in the grip on the way
+        yield self.go(self.held_at([*target[:2], self.grip_centre()[2]]), 0.4)
         yield self.go(self.held_at(target + [0, 0, floor + drop + below]), 0.9)
         yield from self.release()
+
+    def hanging_over(self, body: str, key: str | None, xy) -> tuple[np.ndarray, float, float]:
+        """From where the held object hangs now: the grip centre's xy (z 0) that puts the object's middle over
+        ``xy``, the height from the object's bottom up to the grip centre, and the bottom's height."""
+        points, centre = self.points(body, key), self.grip_centre()
+        bottom = points[:, 2].min()
+        return np.array([*(np.asarray(xy[:2]) + centre[:2] - points[:, :2].mean(0)), 0.0]), centre[2] - bottom, bottom
 
     def grip_centre(self) -> np.ndarray:
         """The grip centre of the last commanded pose (at its aperture), in the world."""
