@@ -1,5 +1,6 @@
 """The scripted planner: each embodiment's pinch grip (solved from its kinematics) opens and closes about a
-fixed centre and axis, the grip is put where asked, and scripted trials succeed and are reproducible."""
+fixed centre and axis, a hand's wrap curls round a cylinder against its palm, grasps are put where asked, and
+scripted trials succeed and are reproducible."""
 
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ from advdex_eval.env import TaskEnv
 from advdex_eval.planner import ScriptedPolicy
 from advdex_eval.planner.grip import _Posable, _solver_sources, grip, solve_grip
 from advdex_eval.planner.skills import Planner, round_outline
+from advdex_eval.planner.wrap import _polar, _Surface, wrap
 from advdex_eval.runner.execute import run_trial
 from advdex_eval.runner.plan import Trial
 from advdex_eval.runner.registry import PolicyContext, resolve_policy
@@ -111,6 +113,50 @@ def test_a_side_grasp_comes_in_level_with_the_thumb_side_up(embodiment):
         assert pose.rotation[2, 2] > 0.9
 
 
+def test_the_human_hand_wraps_a_cylinder_against_its_palm_the_thumb_opposite_the_fingers():
+    w = wrap("mano")
+    assert w.closes.all() and w.holds(0.03) and not w.holds(0.06)  # solved for radii of 1-5 cm
+    hand = _Posable("mano")
+    surface = _Surface(hand)
+    for radius in (0.02, 0.03):  # a bottle's (a wider cylinder is wrapped less far round)
+        k = w.nearest(radius)
+        hand.tips(w.posture(radius))
+        centre, axis = w.centres[k], w.axes[k]
+        assert abs(axis[1]) < 1e-9 and axis[2] > 0.9  # in the palm's plane, toward the thumb's side
+        points, radii = surface.points()
+        assert np.min(_polar(points, centre, axis)[0] - radius - radii) > -0.002  # nothing inside it
+        rho, angle, _ = _polar(hand.data.site_xpos[list(surface.tips.values())], centre, axis)
+        gaps = rho - radius - np.array(list(surface.tip_radius.values()))
+        thumb = list(surface.tips).index("thumb")
+        assert abs(gaps[thumb]) < 0.005 and np.degrees(angle[thumb]) == pytest.approx(-22, abs=10)
+        fingers = np.degrees(np.delete(angle, thumb)) % 360
+        assert np.all(fingers > 190) and np.median(fingers) > 210  # round past the side away from the wrist
+        assert np.min(np.delete(gaps, thumb)) < 0.005  # and some of them on it
+
+
+def test_the_dexh13s_thumb_cannot_close_a_wrap_round_a_bottle_and_a_gripper_has_none():
+    assert wrap("gripper") is None
+    assert not wrap("dexh13").holds(0.03)  # its thumb meets a 6 cm cylinder far above the fingers
+
+
+def test_a_wrap_holds_an_upright_object_against_the_palm_where_it_is_asked():
+    env = TaskEnv("move_bottle", "mano", render=False)
+    planner = Planner(env, grip("mano"), np.random.default_rng(0), wrap("mano"))
+    planner.yaw = -0.4
+    axis_point, loose, closed = planner.wrap_at(np.array([0.1, -0.05, 0.07]), 0.03, bottom=0.0)
+    pose = planner.held_at(axis_point, fingers=closed)
+    rotation, point = planner.wrapped.rotation, planner.wrapped.point
+    assert np.allclose(rotation @ rotation.T, np.eye(3)) and np.linalg.det(rotation) == pytest.approx(1.0)
+    assert rotation @ planner.wrap.axes[planner.wrap.nearest(0.03)] == pytest.approx([0, 0, 1], abs=1e-9)
+    assert rotation @ -np.array([0.0, 1.0, 0.0]) == pytest.approx(planner.approach_of(-0.4, side=True), abs=1e-9)
+    assert axis_point[:2] == pytest.approx([0.1, -0.05]) and axis_point[2] >= 0.07
+    assert rotation @ point + pose.position == pytest.approx(axis_point)
+    assert axis_point[2] + planner.wrap.lowest[planner.wrap.nearest(0.03)] >= 0.005 - 1e-9  # clear of the table
+    planner.pose = pose
+    assert planner.grip_centre() == pytest.approx(axis_point)  # place reads back where the object is held
+    assert not np.array_equal(loose, closed)
+
+
 def test_a_gripper_takes_the_doll_by_a_narrow_section_a_hand_wraps_its_middle():
     env = TaskEnv("box_doll", "gripper", render=False)
     env.reset(protocol("box_doll", 0)[0])
@@ -138,6 +184,7 @@ def scripted_trial(task: str, embodiment: str, number: int = 0) -> dict:
         ("push_cube", "dexh13"),
         ("press_button", "mano"),
         ("move_bottle", "dexh13"),
+        ("stack_bottle", "mano"),
         ("box_doll", "gripper"),
     ],
 )

@@ -7,6 +7,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import os
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -176,17 +177,23 @@ def squeeze(model: mujoco.MjModel) -> float:
 
 @functools.cache
 def grip(embodiment: str) -> Grip:
-    """The embodiment's grip: solved once per machine and kept in the cache directory (``ADVDEX_CACHE``, else
-    ``$XDG_CACHE_HOME/advdex``, else ``~/.cache/advdex``) under a key of everything it depends on (the hand's
-    MJCF, its mapping file, the code of the solve), so that a process does not spend the solve's 20-60 s again."""
-    path = _cache_path(embodiment)
+    """The embodiment's grip, solved once per machine and cached (``cached_solve``)."""
+    return cached_solve("grip", embodiment, Grip, solve_grip)
+
+
+def cached_solve(kind: str, embodiment: str, result: type, solve: Callable[[str], object]):
+    """``solve(embodiment)`` (a frozen dataclass of arrays, an ``embodiment`` field first), kept in the cache
+    directory (``ADVDEX_CACHE``, else ``$XDG_CACHE_HOME/advdex``, else ``~/.cache/advdex``) under a key of
+    everything it depends on (the hand's MJCF, its mapping file, the code of the solve), so that a process does
+    not spend the solve's 20-60 s again."""
+    path = _cache_path(kind, embodiment)
     try:
         with np.load(path, allow_pickle=False) as saved:
             fields = {name: saved[name] for name in saved.files}
-        return Grip(embodiment, **{k: v if v.ndim else v.item() for k, v in fields.items()})
+        return result(embodiment, **{k: v if v.ndim else v.item() for k, v in fields.items()})
     except (OSError, ValueError, KeyError, TypeError):
         pass
-    found = solve_grip(embodiment)
+    found = solve(embodiment)
 
     def write(tmp: Path) -> None:
         with open(tmp, "wb") as file:
@@ -195,28 +202,28 @@ def grip(embodiment: str) -> Grip:
     try:
         write_atomic(path, write)
     except OSError as error:
-        note(f"the grip of {embodiment} could not be cached ({error}); it is solved again in every process")
+        note(f"the {kind} of {embodiment} could not be cached ({error}); it is solved again in every process")
     return found
 
 
 def _solver_sources() -> list[Path]:
-    """The code a solve may run: this module, the simulator package, and advdex-common's top-level modules (JAAS,
-    rotations, kinematics among them) and embodiments (a change in them can move the solved postures, and a
-    trial with them)."""
+    """The code a solve may run: the planner's solves (this module, ``wrap.py``), the simulator package, and
+    advdex-common's top-level modules (JAAS, rotations, kinematics among them) and embodiments (a change in them
+    can move the solved postures, and a trial with them)."""
     common = Path(jaas.__file__).parent
     sim = Path(hand_spec.__code__.co_filename).parent
-    return [Path(__file__), *sorted(sim.glob("*.py")), *sorted(common.glob("*.py")),
-            *sorted((common / "embodiments").glob("*.py"))]  # fmt: skip
+    return [Path(__file__), Path(__file__).with_name("wrap.py"), *sorted(sim.glob("*.py")),
+            *sorted(common.glob("*.py")), *sorted((common / "embodiments").glob("*.py"))]  # fmt: skip
 
 
-def _cache_path(embodiment: str) -> Path:
+def _cache_path(kind: str, embodiment: str) -> Path:
     root = os.environ.get("ADVDEX_CACHE") or Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "advdex"
     digest = hashlib.sha256(hand_spec(embodiment).to_xml().encode())
     for source in _solver_sources():
         digest.update(source.read_bytes())
     if embodiment != "mano":
         digest.update(shipped_mapping(embodiment).read_bytes())
-    return Path(root) / "grips" / f"{embodiment}-{digest.hexdigest()[:16]}.npz"
+    return Path(root) / f"{kind}s" / f"{embodiment}-{digest.hexdigest()[:16]}.npz"
 
 
 def solve_grip(embodiment: str) -> Grip:

@@ -12,6 +12,7 @@ from advdex_common.errors import InputError
 from advdex_eval.planner.grip import grip
 from advdex_eval.planner.plans import PLANS
 from advdex_eval.planner.skills import Planner
+from advdex_eval.planner.wrap import wrap
 from advdex_eval.runner.registry import PolicyContext
 
 RIGHT_HAND = jaas.mask_of("right")
@@ -28,7 +29,7 @@ class ScriptedPolicy:
         if missing:
             raise InputError(f"the scripted planner has no plan for {', '.join(missing)}; it plans "
                              f"{', '.join(PLANS)}")  # fmt: skip
-        self.grip = grip(context.embodiment)
+        self.grip, self.wrap = grip(context.embodiment), wrap(context.embodiment)
         self.rng = np.random.default_rng(context.seed)
         self.env = None
 
@@ -41,7 +42,7 @@ class ScriptedPolicy:
     def reset(self, task: str, instruction: str) -> None:
         if self.env is None:
             raise RuntimeError("the scripted policy needs the env (bind_env) before reset")
-        self.planner = Planner(self.env, self.grip, self.rng)
+        self.planner = Planner(self.env, self.grip, self.rng, self.wrap)
         self.blocks = PLANS[task](self.planner, self.env.info)
         self.block, self.start = np.empty((0, jaas.HAND_DIM)), 0.0
 

@@ -6,6 +6,7 @@ hand's JAAS slots, one row per control step); between blocks it may look at the 
 from __future__ import annotations
 
 from collections.abc import Iterator
+from typing import NamedTuple
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -14,6 +15,7 @@ from advdex_common import jaas
 from advdex_common.embodiments.base import jaas_to_wrist
 from advdex_eval.planner.grip import Grip
 from advdex_eval.planner.motion import HandPose, interpolate
+from advdex_eval.planner.wrap import Wrap
 from advdex_eval.tasks.base import pose
 from advdex_eval.tasks.objects import CATALOGUE
 
@@ -33,6 +35,19 @@ WIDE_MARGIN = 0.02  # m: a band within this of a two-finger grip's widest is com
 ELONGATED = 0.10  # m: only an object at least this long is pinched by a section rather than whole
 OFF_MIDDLE = 0.5  # m of width a section's distance from the middle counts as
 SECTIONS = (None, *(s * d for d in np.arange(0.01, 0.065, 0.01) for s in (-1, 1)))  # offsets from its middle
+WRAP_OPEN = 0.02  # m: a wrap comes in (and lets go) shaped for a cylinder this much wider than the object
+# m a wrap closes past the object's radius (the human hand's bottles: 0.01-0.015 held 40/40, 0.02 30/40)
+WRAP_SQUEEZE = 0.0125
+FLOOR_CLEARANCE = 0.005  # m the hand's lowest point keeps above the bottom of an object it wraps
+
+
+class Wrapped(NamedTuple):
+    """A held wrap: the hand's world rotation, the canonical point it holds the object's axis at, and the
+    looser posture it came in (and lets go) with."""
+
+    rotation: np.ndarray
+    point: np.ndarray
+    loose: np.ndarray
 
 
 def round_outline(points: np.ndarray) -> bool:
@@ -50,16 +65,17 @@ def rotation_about(axis: np.ndarray, angle: float) -> np.ndarray:
 
 
 class Planner:
-    """One trial's planning state: the env (privileged simulator state), the embodiment's grip, the trial's
-    rng (timing and small noise) and the last commanded hand pose."""
+    """One trial's planning state: the env (privileged simulator state), the embodiment's grip and wrap (None
+    for a gripper), the trial's rng (timing and small noise) and the last commanded hand pose."""
 
-    def __init__(self, env, grip: Grip, rng: np.random.Generator):
-        self.env, self.grip, self.rng = env, grip, rng
+    def __init__(self, env, grip: Grip, rng: np.random.Generator, wrap: Wrap | None = None):
+        self.env, self.grip, self.rng, self.wrap = env, grip, rng, wrap
         self.hz = 1.0 / (env.substeps * env.timestep)
         hand = np.asarray(env.observation()["state"], float)[jaas.hand_slice("right")]
         rotation, position = jaas_to_wrist(hand)
         self.pose = HandPose(rotation, position, hand[jaas.FINGER_JOINTS])
         self.yaw, self.side, self.picked = 0.0, False, None  # the last grasp, and the last pick's arguments
+        self.wrapped: Wrapped | None = None  # the last grasp, when it was a wrap
 
     # ------------------------------------------------------------------ geometry
 
@@ -178,11 +194,12 @@ class Planner:
     def pick(self, body: str, key: str | None = None, lift: float = 0.12, height: float | None = None,
              side: bool = False, power: bool | None = None, tries: int = 3) -> Rows:  # fmt: skip
         """Approach with the grip pre-shaped (from above, or with ``side`` from beside the object, coming in
-        along the grip's approach), close, lift ``lift`` metres. A side grasp is a power grasp (the hand comes in
-        flat, the object against its palm, the fingers wrap it); from above it is one when ``power`` or (None)
-        when the object is too wide for a pinch, else a pinch. When the object did not come up with the hand
-        (closed loop: it slipped or was pushed), open, back off and grasp again from where it lies, up to
-        ``tries`` times."""
+        along the grip's approach), close, lift ``lift`` metres. A side grasp is a power grasp: the hand's wrap
+        when it holds an object so wide (the fingers curl round it against the palm, the thumb closes on it from
+        the other side, its axis upright), else the hand comes in flat along its pinch's approach and closes the
+        pinch round it. From above it is one when ``power`` or (None) when the object is too wide for a pinch,
+        else a pinch. When the object did not come up with the hand (closed loop: it slipped or was pushed),
+        open, back off and grasp again from where it lies, up to ``tries`` times."""
         self.picked = (body, key, lift, height, side, power)
         for attempt in range(tries):
             points = self.points(body, key)
@@ -190,8 +207,13 @@ class Planner:
             centre, yaw, width = self.grasp_of(points, height, side)
             if attempt:
                 yield from self.release(0.06)
+            self.yaw, self.side, self.wrapped = yaw, side, None
             opened = self.grip.posture(min(width + 0.035, self.grip.max_aperture))
-            if side:
+            aperture, closed = width - self.grip.squeeze, None  # the pinch closes past the object
+            if side and self.wrap is not None and self.wrap.holds(width / 2):
+                centre, opened, closed = self.wrap_at(centre, width / 2, bottom)
+                aperture = None
+            elif side:
                 opened = self.grip.open_fingers  # flat: nothing stands off the palm on the way in
             elif width + WRAP_MARGIN > self.grip.max_aperture if power is None else power:
                 # a power grasp from above: the palm comes down onto the object's top, the fingers open flat;
@@ -199,9 +221,12 @@ class Planner:
                 # axis: swept in from the side, it rolled a ball out of the grip, DexH13 17/20 -> 20/20)
                 opened = self.grip.thumb_opposed() if round_outline(points) else self.grip.open_fingers
                 centre, yaw, width = self.grasp_of(points, height, side, palm_gap=0.0)
-            self.yaw, self.side = yaw, side
+                self.yaw = yaw
+                aperture = width - self.grip.squeeze
             ready = centre
-            if side:  # a power grasp: the object against the palm, the fingers wrap past its middle
+            if self.wrapped is not None:
+                ready = centre - self.approach_of(yaw, side) * 0.04
+            elif side:  # the pinch round it: the object against the palm, the fingers wrap past its middle
                 approach = self.approach_of(yaw, side)
                 half = np.ptp(points @ approach) / 2
                 centre = centre + approach * (self.grip.reach - half - PALM_GAP)
@@ -215,23 +240,44 @@ class Planner:
             if side:
                 yield self.go(self.held_at(ready + self.jitter(0.001), fingers=opened), 0.8)
             yield self.go(self.held_at(centre + self.jitter(0.001), fingers=opened), 0.8)
-            yield self.go(self.held_at(centre, width - self.grip.squeeze), 0.5)
+            yield self.go(self.held_at(centre, aperture, closed), 0.5)
             yield self.hold(0.3)
             yield self.go(self.pose.but(position=self.pose.position + [0, 0, lift]), 1.2)
             if self.points(body, key)[:, 2].min() > bottom + 0.5 * lift or not self.on_table(body, key):
                 return
 
+    def wrap_at(self, centre, radius: float, bottom: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Set up a wrap of an upright object of ``radius`` whose axis passes through ``centre`` (at the grasp's
+        height, raised until the hand's lowest point clears the object's ``bottom``), approached along the last
+        grasp's side approach: (the axis point to hold, the posture to come in with, the posture to close to)."""
+        wrap, k = self.wrap, self.wrap.nearest(radius)
+        approach = self.approach_of(self.yaw, True)
+        world = np.stack([np.cross(-approach, -DOWN), -approach, -DOWN], axis=1)  # the cylinder's frame, upright
+        rotation = world @ wrap.frame(radius).T
+        loose = wrap.posture(radius + WRAP_OPEN)
+        self.wrapped = Wrapped(rotation, wrap.centres[k], loose)
+        height = max(float(centre[2]), bottom + FLOOR_CLEARANCE - float(wrap.lowest[k]))
+        return np.array([*centre[:2], height]), loose, wrap.posture(radius - WRAP_SQUEEZE)
+
     def held_at(self, centre, aperture: float | None = None, fingers: np.ndarray | None = None) -> HandPose:
-        """hand_at with the last grasp's yaw and approach (from above or from the side)."""
+        """The hand pose holding ``centre`` as the last grasp did: hand_at with its yaw and approach (from above
+        or from the side), or a wrap's rotation with its axis point at ``centre``."""
+        if self.wrapped is not None:
+            rotation, point, _ = self.wrapped
+            fingers = self.pose.fingers if fingers is None else fingers
+            return HandPose(rotation, np.asarray(centre, float) - rotation @ point, fingers)
         return self.hand_at(centre, self.yaw, aperture, self.turn_of(self.yaw, self.side), fingers)
 
     def release(self, back: float = 0.12) -> Rows:
-        """Open the hand and back off ``back`` metres: up, or first out along the approach after a side grasp."""
-        yield self.go(self.pose.but(fingers=self.grip.open_fingers, aperture=None), 0.5)
+        """Open the hand and back off ``back`` metres: up, or first out along the approach after a side grasp
+        (a wrap opens only to the posture it came in with until it is out, then flat: opened flat at once, the
+        fingers and thumb swept the object over)."""
+        loose = self.grip.open_fingers if self.wrapped is None else self.wrapped.loose
+        yield self.go(self.pose.but(fingers=loose, aperture=None), 0.5)
         if self.side:
             out = -self.approach_of(self.yaw, True) * 0.06
             yield self.go(self.pose.but(position=self.pose.position + out), 0.6)
-        yield self.go(self.pose.but(position=self.pose.position + [0, 0, back]), 0.8)
+        yield self.go(self.pose.but(position=self.pose.position + [0, 0, back], fingers=self.grip.open_fingers), 0.8)
 
     def on_table(self, body: str, key: str | None = None) -> bool:
         """Whether the object is still on the table (within it and not fallen off), i.e. worth grasping."""
@@ -270,5 +316,7 @@ class Planner:
         return np.array([*(np.asarray(xy[:2]) + centre[:2] - points[:, :2].mean(0)), 0.0]), centre[2] - bottom, bottom
 
     def grip_centre(self) -> np.ndarray:
-        """The grip centre of the last commanded pose (at its aperture), in the world."""
-        return self.pose.rotation @ self.grip.centre_at(self.pose.aperture) + self.pose.position
+        """The point the last commanded pose holds an object at, in the world: the grip centre (at its
+        aperture), or a wrap's axis point."""
+        point = self.grip.centre_at(self.pose.aperture) if self.wrapped is None else self.wrapped.point
+        return self.pose.rotation @ point + self.pose.position
