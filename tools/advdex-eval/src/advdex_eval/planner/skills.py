@@ -30,6 +30,11 @@ PALM_GAP = 0.01  # m the palm keeps above an object's top when grasping
 WRAP_MARGIN = 0.01  # m: an object within this of the grip's widest is wrapped (a power grasp), not pinched
 CARRY_SPEED = 0.15  # m/s, the wrist's mean speed carrying an object
 ROUND = 0.8  # an outline whose narrowest width is over this fraction of its widest is round
+# a pinch of an object that is not round closes this many times the grip's squeeze past its width (the human
+# hand's doll, pinched across its arms: 10/20 at 1x, 18, 17, 19/20 at 1.25, 1.5, 1.75x; a round one at 1.5x: the
+# ball popped out and off the table, grasp_multi 13 -> 7/20); a power grasp keeps 1x (the DexH13's doll, wrapped:
+# 12/20 at 1x, 8, 9, 5/20 harder)
+FLAT_SQUEEZE = 1.5
 SECTION = 0.03  # m: the length of a section of an object tried for a grasp when the whole is too wide
 WIDE_MARGIN = 0.02  # m: a band within this of a two-finger grip's widest is compared with its sections
 ELONGATED = 0.10  # m: only an object at least this long is pinched by a section rather than whole
@@ -209,7 +214,10 @@ class Planner:
                 yield from self.release(0.06)
             self.yaw, self.side, self.wrapped = yaw, side, None
             opened = self.grip.posture(min(width + 0.035, self.grip.max_aperture))
-            aperture, closed = width - self.grip.squeeze, None  # the pinch closes past the object
+            # a pinch closes past the object; harder on flat sides, whose contact normals lie along the pinch
+            # wherever the tips land, than on a curved one, which a hard squeeze pops out (module constants)
+            squeeze = self.grip.squeeze * (1.0 if round_outline(points) else FLAT_SQUEEZE)
+            aperture, closed = width - squeeze, None
             if side and self.wrap is not None and self.wrap.holds(width / 2):
                 centre, opened, closed = self.wrap_at(centre, width / 2, bottom)
                 aperture = None
@@ -294,7 +302,8 @@ class Planner:
         """Carry the held object over ``xy`` with its bottom ``over`` metres up (slowly: the grip is only as
         strong as the hand), put it over ``xy`` again from where it hangs in the grip now, lower it until its
         bottom is ``drop`` above ``floor``, open, retreat up. An object dropped on the way is picked again (as the
-        last ``pick`` did) and carried again, up to ``tries``."""
+        last ``pick`` did) and carried again, up to ``tries``; one that is not in the hand then (it fell off the
+        table) is left, the hand opened where it is."""
         for _ in range(tries):
             target, below, bottom = self.hanging_over(body, key, xy)
             carry = self.held_at(target + [0, 0, max(over, bottom) + below] + self.jitter())
@@ -303,6 +312,9 @@ class Planner:
                 break
             picked_body, picked_key, lift, height, side, power = self.picked
             yield from self.pick(body, key, lift, height if picked_body == body else None, side, power)
+        if not self.holding(body, key):  # dropped off the table (or not picked up again): nothing to put down
+            yield from self.release()
+            return
         target, below, _ = self.hanging_over(body, key, xy)  # it may have shifted in the grip on the way
         yield self.go(self.held_at([*target[:2], self.grip_centre()[2]]), 0.4)
         yield self.go(self.held_at(target + [0, 0, floor + drop + below]), 0.9)
