@@ -34,6 +34,14 @@ APERTURES = np.linspace(0.0, 0.10, 11)  # metres between the two sides' tips, th
 WIDEST = 0.085  # m: the free solve's aperture (the widest objects are 8 cm); the others keep its centre and axis
 
 
+def posture_at(x: float, xs: np.ndarray, postures: np.ndarray) -> np.ndarray:
+    """The row of ``postures`` (one per ``xs``, increasing) at ``x``: interpolated, clamped above the last, and
+    below the first extrapolated along the first segment (a squeeze past contact, the joints' limits clip it)."""
+    if x < xs[0]:
+        return postures[0] + (x - xs[0]) * (postures[1] - postures[0]) / (xs[1] - xs[0])
+    return np.array([np.interp(x, xs, postures[:, k]) for k in range(postures.shape[1])])
+
+
 @dataclass(frozen=True)
 class Grip:
     """Postures of one embodiment's pinch: ``fingers[k]`` (45 JAAS finger slots) opens the tips ``apertures[k]``
@@ -55,10 +63,7 @@ class Grip:
     def posture(self, aperture: float) -> np.ndarray:
         """The 45 finger slots opening the grip ``aperture`` metres (interpolated; clamped at the widest; below the
         narrowest, extrapolated along the closing direction: a squeeze past contact, the joints' limits clip it)."""
-        if aperture < self.apertures[0]:
-            slope = (self.fingers[1] - self.fingers[0]) / (self.apertures[1] - self.apertures[0])
-            return self.fingers[0] + (aperture - self.apertures[0]) * slope
-        return np.array([np.interp(aperture, self.apertures, self.fingers[:, k]) for k in range(45)])
+        return posture_at(aperture, self.apertures, self.fingers)
 
     def centre_at(self, aperture: float | None) -> np.ndarray:
         """Where the tips' midpoint is at ``aperture`` (canonical wrist frame; clamped to the solved range): the

@@ -216,7 +216,8 @@ class Planner:
             opened = self.grip.posture(min(width + 0.035, self.grip.max_aperture))
             # a pinch closes past the object; harder on flat sides, whose contact normals lie along the pinch
             # wherever the tips land, than on a curved one, which a hard squeeze pops out (module constants)
-            squeeze = self.grip.squeeze * (1.0 if round_outline(points) else FLAT_SQUEEZE)
+            round_ = round_outline(points)
+            squeeze = self.grip.squeeze * (1.0 if round_ else FLAT_SQUEEZE)
             aperture, closed = width - squeeze, None
             if side and self.wrap is not None and self.wrap.holds(width / 2):
                 centre, opened, closed = self.wrap_at(centre, width / 2, bottom)
@@ -227,7 +228,7 @@ class Planner:
                 # a power grasp from above: the palm comes down onto the object's top, the fingers open flat;
                 # a round object's is met with the thumb already opposed (closing moves it along the grip's
                 # axis: swept in from the side, it rolled a ball out of the grip, DexH13 17/20 -> 20/20)
-                opened = self.grip.thumb_opposed() if round_outline(points) else self.grip.open_fingers
+                opened = self.grip.thumb_opposed() if round_ else self.grip.open_fingers
                 centre, yaw, width = self.grasp_of(points, height, side, palm_gap=0.0)
                 self.yaw = yaw
                 aperture = width - self.grip.squeeze

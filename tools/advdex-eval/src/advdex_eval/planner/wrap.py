@@ -15,7 +15,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from advdex_common import jaas
-from advdex_eval.planner.grip import OPPOSITION, PALM_NORMAL, _palm_depth, _Posable, _synergy, cached_solve, grip
+from advdex_eval.planner.grip import PALM_NORMAL, _palm_depth, _Posable, _synergy, cached_solve, grip, posture_at
 
 RADII = np.linspace(0.01, 0.05, 9)  # m, the cylinders solved for
 REFERENCE = 0.03  # m: the radius solved first, from several starts; the others follow it one by one
@@ -46,10 +46,7 @@ class Wrap:
     def posture(self, radius: float) -> np.ndarray:
         """The 45 finger slots wrapping ``radius`` (interpolated; clamped at the widest; below the narrowest,
         extrapolated along the closing direction: a squeeze past contact, the joints' limits clip it)."""
-        if radius < self.radii[0]:
-            slope = (self.fingers[1] - self.fingers[0]) / (self.radii[1] - self.radii[0])
-            return self.fingers[0] + (radius - self.radii[0]) * slope
-        return np.array([np.interp(radius, self.radii, self.fingers[:, k]) for k in range(45)])
+        return posture_at(radius, self.radii, self.fingers)
 
     def nearest(self, radius: float) -> int:
         return int(np.argmin(np.abs(self.radii - radius)))
@@ -68,21 +65,20 @@ class Wrap:
 @functools.cache
 def wrap(embodiment: str) -> Wrap | None:
     """The embodiment's wrap (None for a gripper: one finger opposes the other), solved once and cached."""
-    if len(OPPOSITION[embodiment][1]) < 2:
+    if not grip(embodiment).wraps:
         return None
     return cached_solve("wrap", embodiment, Wrap, solve_wrap)
 
 
 class _Surface:
-    """Points on a posed hand's collision geoms (capsules sampled along their length) and its fingertip sites,
-    with their radii, to measure against a cylinder."""
+    """Points on a posed hand's finger and thumb collision geoms (capsules sampled along their length) and its
+    fingertip sites, with their radii, to measure against a cylinder."""
 
     def __init__(self, hand: _Posable):
         model = hand.model
         colliding = (model.geom_contype | model.geom_conaffinity).astype(bool)
         self.hand, self.root = hand, hand.hand.root
         self.geoms = [g for g in np.where(colliding)[0] if model.geom_bodyid[g] != self.root]
-        self.palm = [g for g in np.where(colliding)[0] if model.geom_bodyid[g] == self.root]
         site = functools.partial(mujoco.mj_name2id, model, mujoco.mjtObj.mjOBJ_SITE)
         self.tips = {f: site(f"{f}_tip") for f in jaas.FINGERS if site(f"{f}_tip") >= 0}
         self.tip_radius = {
@@ -103,18 +99,6 @@ class _Surface:
             else:
                 points.append(centre.copy()), radii.append(radius)
         return np.array(points), np.array(radii)
-
-    def lowest(self, centre: np.ndarray, axis: np.ndarray) -> float:
-        """How far the hand (palm included, a box by its corners) reaches along -``axis`` below ``centre``."""
-        model, data = self.hand.model, self.hand.data
-        points, radii = self.points()
-        low = float(np.min((points - centre) @ axis - radii))
-        for g in self.palm:
-            box = model.geom_size[g] if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX else [model.geom_rbound[g]] * 3
-            corners = np.array(np.meshgrid(*[[-1, 1]] * 3)).reshape(3, -1).T * box
-            world = corners @ data.geom_xmat[g].reshape(3, 3).T + data.geom_xpos[g]
-            low = min(low, float(np.min((world - centre) @ axis)))
-        return low
 
 
 def _cylinder(xc: float, tilt: float, radius: float, palm: float) -> tuple[np.ndarray, np.ndarray]:
@@ -177,16 +161,18 @@ def solve_wrap(embodiment: str) -> Wrap:
         for k in order:
             solved[k] = x = solve(RADII[k], x).x
     fingers, centres, axes, lowest, closes = [], [], [], [], []
+    thumb = list(surface.tips).index("thumb")
     for k, radius in enumerate(RADII):
         x = solved[k]
+        centre, axis = _cylinder(x[-2], x[-1], radius, palm)
+        palm_low = -_palm_depth(hand, -axis) - centre @ axis  # the palm's lowest reach (poses the hand at rest)
         fingers.append(matrix @ x[:-2])
         hand.tips(fingers[-1])
-        centre, axis = _cylinder(x[-2], x[-1], radius, palm)
+        points, radii = surface.points()
+        lowest.append(min(palm_low, float(np.min((points - centre) @ axis - radii))))
         rho, _, height = _polar(hand.data.site_xpos[list(surface.tips.values())], centre, axis)
-        thumb = list(surface.tips).index("thumb")
-        others = np.delete(height, thumb)
         touches = rho[thumb] - radius - surface.tip_radius["thumb"] < TOUCH
-        closes.append(bool(touches and height[thumb] <= others.max() + THUMB_REACH + TOUCH))
-        centres.append(centre), axes.append(axis), lowest.append(surface.lowest(centre, axis))
+        closes.append(bool(touches and height[thumb] <= np.delete(height, thumb).max() + THUMB_REACH + TOUCH))
+        centres.append(centre), axes.append(axis)
     return Wrap(embodiment, RADII.copy(), np.array(fingers), np.array(centres), np.array(axes),
                 np.array(lowest), np.array(closes))  # fmt: skip
