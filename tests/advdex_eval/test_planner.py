@@ -6,11 +6,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import pytest
 
 from advdex_common import jaas, rotations
-from advdex_common.embodiments import mano, mapped
+from advdex_common.embodiments import get_embodiment, mano, mapped
 from advdex_common.errors import InputError
 from advdex_eval.env import TaskEnv
 from advdex_eval.planner import ScriptedPolicy
@@ -22,6 +23,7 @@ from advdex_eval.runner.plan import Trial
 from advdex_eval.runner.registry import PolicyContext, resolve_policy
 from advdex_eval.sim import hand_model, mjcf
 from advdex_eval.tasks import protocol
+from advdex_eval.tasks.base import hand_bodies
 from advdex_eval.tasks.objects import CATALOGUE
 
 EMBODIMENTS = ("gripper", "dexh13", "mano")
@@ -55,7 +57,7 @@ def test_the_grip_is_cached_as_solved(tmp_path, monkeypatch):
         grip.cache_clear()
     assert list(tmp_path.glob("grips/gripper-*.npz"))
     for a, b in ((solved, first), (solved, cached)):
-        fields = ("apertures", "fingers", "centre", "axis", "midpoints")
+        fields = ("apertures", "fingers", "centre", "axis", "midpoints", "depths")
         assert all(np.array_equal(getattr(a, f), getattr(b, f)) for f in fields)
         assert (a.reach, a.squeeze, a.embodiment) == (b.reach, b.squeeze, b.embodiment)
 
@@ -97,6 +99,28 @@ def test_the_grip_goes_where_it_is_asked(embodiment):
     axis = pose.rotation @ planner.grip.axis
     assert axis == pytest.approx([np.cos(yaw), np.sin(yaw), 0.0], abs=1e-9)
     assert pose.rotation @ planner.grip.approach == pytest.approx([0.0, 0.0, -1.0], abs=1e-9)
+
+
+@pytest.mark.parametrize("embodiment", EMBODIMENTS)
+def test_the_fingers_reach_depth_at_past_the_grip_centre(embodiment):
+    # MuJoCo's collision of the posed hand with the table is the judge: a grip centre this far over the table
+    # (plus 2 mm) keeps every finger off it, 3 mm lower something touches it
+    env = TaskEnv("press_button", embodiment, render=False)
+    model, data = env.model, env.data
+    planner = Planner(env, grip(embodiment), np.random.default_rng(0))
+    table, hand = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "table"), hand_bodies(model)
+    emb = get_embodiment(embodiment)
+    for aperture in (planner.grip.apertures[0], 0.04, 0.08):  # the solved range
+        depth = planner.grip.depth_at(aperture)
+        touches = []
+        for gap in (0.002, -0.003):
+            row = planner.hand_at([-0.1, 0.25, depth + gap], 0.3, aperture).row()
+            native, _ = emb.hand_from_jaas(np.where(emb.hand_mask("right"), row, 0.0), "right")
+            env.hand.set_native(data, native)
+            mujoco.mj_forward(model, data)
+            pairs = zip(data.contact.geom1[: data.ncon], data.contact.geom2[: data.ncon], strict=True)
+            touches.append(any(table in pair and hand[model.geom_bodyid[list(pair)]].any() for pair in pairs))
+        assert touches == [False, True], (aperture, depth)
 
 
 @pytest.mark.parametrize("embodiment", EMBODIMENTS)

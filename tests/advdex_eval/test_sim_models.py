@@ -18,7 +18,16 @@ from advdex_common.embodiments import get_embodiment
 from advdex_common.embodiments.mapped import NATIVE_MIRROR
 from advdex_common.errors import InputError
 from advdex_common.kinematics import JOINT_RANGES, KEYPOINT_NAMES, canonical_hand_description, hand_keypoints
-from advdex_eval.sim import EMBODIMENTS, SKIN_TONES, TIMESTEP, HandModel, hand_description, hand_mjcf, hand_spec
+from advdex_eval.sim import (
+    EMBODIMENTS,
+    IMPRATIO,
+    SKIN_TONES,
+    TIMESTEP,
+    HandModel,
+    hand_description,
+    hand_mjcf,
+    hand_spec,
+)
 from advdex_eval.sim.mjcf import COLLISION_GROUP, VISUAL_GROUP
 
 SIDES = jaas.HANDS
@@ -50,7 +59,8 @@ def compiled(embodiment: str, side: str = "right") -> tuple[mujoco.MjModel, mujo
 def both_hands(embodiment: str) -> tuple[mujoco.MjModel, mujoco.MjData, list[HandModel]]:
     """A scene with the right and the left hand attached under prefixes, as a scene builder does."""
     scene = mujoco.MjSpec()
-    scene.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST  # the hands' own integrator
+    scene.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST  # the hands' own options
+    scene.option.cone, scene.option.impratio = mujoco.mjtCone.mjCONE_ELLIPTIC, IMPRATIO
     for side in SIDES:
         scene.attach(hand_spec(embodiment, side), prefix=f"{side}/", frame=scene.worldbody.add_frame())
     model = scene.compile()
@@ -101,6 +111,7 @@ def test_models_have_the_expected_joints_actuators_and_couplings(embodiment, sid
     equalities = model.eq_type.tolist()
     assert equalities.count(int(mujoco.mjtEq.mjEQ_JOINT)) == n_couplings
     assert equalities.count(int(mujoco.mjtEq.mjEQ_WELD)) == 1 and model.neq == n_couplings + 1
+    assert model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC and model.opt.impratio == IMPRATIO  # no creep
 
 
 @pytest.mark.parametrize("embodiment", EMBODIMENTS)

@@ -19,7 +19,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from advdex_common.errors import InputError
-from advdex_eval.sim import EMBODIMENTS, HandModel, hand_description
+from advdex_eval.sim import EMBODIMENTS, IMPRATIO, HandModel, hand_description
 from advdex_eval.tasks import HUMAN_ONLY_TASKS, SEEN_TASKS, TASKS, VARIANTS, TrialSpec, get_task, protocol
 from advdex_eval.tasks import objects as catalogue
 from advdex_eval.tasks.base import (
@@ -111,6 +111,7 @@ def test_every_task_builds_and_resets_for_every_embodiment(task, embodiment):
     model, data, info = reset(task, region=2, embodiment=embodiment)
     assert data.time == 0.0 and model.opt.timestep == 0.002
     assert model.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    assert model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC and model.opt.impratio == IMPRATIO
     assert mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, "main") >= 0
     hand = HandModel(model, embodiment, "right", HAND_PREFIX)
     wrist = [hand.embodiment.hand_to_jaas(n, "right")[:9] for n in (hand.read_native(data), home_native(embodiment))]

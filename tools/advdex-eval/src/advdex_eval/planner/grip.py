@@ -29,6 +29,7 @@ OPPOSITION = {
     "mano": (("thumb_tip",), ("index_tip", "middle_tip", "ring_tip")),
     "gripper": (("finger_b_tip",), ("finger_a_tip",)),
 }
+THUMB = slice(jaas.joint_index("thumb.cmc") * 3, (jaas.joint_index("thumb.ip") + 1) * 3)  # its 9 finger slots
 PALM_NORMAL = np.array([0.0, -1.0, 0.0])  # canonical wrist frame: the palm faces -Y (every embodiment's JAAS)
 APERTURES = np.linspace(0.0, 0.10, 11)  # metres between the two sides' tips, the grips solved for
 WIDEST = 0.085  # m: the free solve's aperture (the widest objects are 8 cm); the others keep its centre and axis
@@ -59,6 +60,7 @@ class Grip:
     reach: float = 0.0  # m from the palm (the root body's geoms) to the centre along the approach
     squeeze: float = 0.04  # m the grip closes past an object's width: more for softer finger servos
     midpoints: np.ndarray | None = None  # (A, 3) the tips' midpoint at each aperture (drifts from centre)
+    depths: np.ndarray | None = None  # (A,) m the hand's collision geoms reach past the midpoint along the approach
 
     def posture(self, aperture: float) -> np.ndarray:
         """The 45 finger slots opening the grip ``aperture`` metres (interpolated; clamped at the widest; below the
@@ -72,12 +74,16 @@ class Grip:
             return self.centre
         return np.array([np.interp(aperture, self.apertures, self.midpoints[:, k]) for k in range(3)])
 
+    def depth_at(self, aperture: float) -> float:
+        """How far past the tips' midpoint, along the approach, the hand reaches at ``aperture`` (clamped to the
+        solved range): a grip centre this high over a table keeps the fingers off it."""
+        return float(np.interp(aperture, self.apertures, self.depths))
+
     def thumb_opposed(self) -> np.ndarray:
         """The open hand with the thumb opposed as in the widest grip: a power grasp from above comes down
         like this, so that closing moves the thumb along the grip's axis, not in from the side."""
         fingers = self.open_fingers.copy()
-        thumb = slice(jaas.joint_index("thumb.cmc") * 3, (jaas.joint_index("thumb.ip") + 1) * 3)
-        fingers[thumb] = self.fingers[-1][thumb]
+        fingers[THUMB] = self.fingers[-1][THUMB]
         return fingers
 
     @property
@@ -154,17 +160,24 @@ class _Posable:
 def _palm_depth(hand: _Posable, direction: np.ndarray = PALM_NORMAL) -> float:
     """How far the root body's (the palm's) collision geoms reach along ``direction`` at rest, from the
     canonical wrist: what a grip centre must clear to hold an object under the palm."""
-    model, data = hand.model, hand.data
     hand.tips(np.zeros(45))
-    root = hand.hand.root
-    depth = 0.0
-    for g in np.where((model.geom_bodyid == root) & (model.geom_contype | model.geom_conaffinity).astype(bool))[0]:
+    return max(0.0, _reach(hand, direction, hand.model.geom_bodyid == hand.hand.root))
+
+
+def _reach(hand: _Posable, direction: np.ndarray, geoms: np.ndarray | bool = True) -> float:
+    """How far the collision geoms (of those flagged in ``geoms``) reach along ``direction`` from the canonical
+    wrist, in the posture the hand was last put in."""
+    model, data = hand.model, hand.data
+    depth = -np.inf
+    for g in np.where(geoms & (model.geom_contype | model.geom_conaffinity).astype(bool))[0]:
         n = data.geom_xmat[g].reshape(3, 3).T @ direction  # the direction in the geom's frame
-        size, kind = model.geom_size[g], model.geom_type[g]
+        size, kind = model.geom_size[g], mujoco.mjtGeom(model.geom_type[g])
         if kind == mujoco.mjtGeom.mjGEOM_BOX:
             reach = np.abs(n) @ size
-        elif kind in (mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_CYLINDER):
+        elif kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
             reach = abs(n[2]) * size[1] + size[0]
+        elif kind == mujoco.mjtGeom.mjGEOM_CYLINDER:
+            reach = abs(n[2]) * size[1] + np.sqrt(max(0.0, 1.0 - n[2] ** 2)) * size[0]
         elif kind == mujoco.mjtGeom.mjGEOM_SPHERE:
             reach = size[0]
         else:
@@ -263,15 +276,17 @@ def solve_grip(embodiment: str) -> Grip:
     widest = min((solve(WIDEST, s, None, depth) for s in starts), key=lambda result: result.cost).x
     t, f = hand.tips(matrix @ widest)
     centre, axis = (t + f) / 2, (f - t) / np.linalg.norm(f - t)
-    postures, reached, midpoints, v = [], [], [], widest
+    approach = centre - axis * (centre @ axis)
+    approach /= np.linalg.norm(approach)
+    postures, reached, midpoints, depths, v = [], [], [], [], widest
     for width in APERTURES[::-1]:
         v = solve(width, v, (centre, axis), depth).x
         t, f = hand.tips(matrix @ v)
         postures.append(matrix @ v)
         midpoints.append((t + f) / 2)
+        depths.append(_reach(hand, approach) - midpoints[-1] @ approach)
         reached.append(round(float(np.linalg.norm(f - t)), 6))  # float32 joints: 0.08 is 0.0799999982
-    approach = centre - axis * (centre @ axis)
-    approach /= np.linalg.norm(approach)
     reach = float(centre @ approach) - _palm_depth(hand, approach)
-    return Grip(embodiment, np.array(reached[::-1]), np.array(postures[::-1]), centre, axis, approach,
-                np.zeros(45), reach, squeeze(hand.model), np.array(midpoints[::-1]))  # fmt: skip
+    solved = [np.array(values[::-1]) for values in (reached, postures, midpoints, depths)]
+    return Grip(embodiment, solved[0], solved[1], centre, axis, approach, np.zeros(45), reach, squeeze(hand.model),
+                solved[2], solved[3])  # fmt: skip

@@ -175,7 +175,9 @@ def tool_use(p: Planner, info: dict, hold_back: float = 0.04) -> Rows:
     along = (front - rear) / np.linalg.norm(front - rear)
     grasp = rear + along * hold_back
     yaw = min((np.arctan2(along[1], along[0]) + s * np.pi / 2 for s in (1, -1)), key=p.comfort)
-    height = float(p.points(stick)[:, 2].min()) + 0.012
+    # 1.2 cm over the table, or higher where the fingers reach further past the grip's centre (the gripper's pads,
+    # 1.7 cm: pressed into the table, their friction held its jaw open, 0/8 under elliptic cones)
+    height = float(p.points(stick)[:, 2].min()) + max(0.012, p.grip.depth_at(0.0) + 0.001)
     opened = min(0.05, p.grip.max_aperture)
     yield p.go(p.hand_at([*grasp[:2], height + 0.07] + p.jitter(), yaw, opened))
     yield p.go(p.hand_at([*grasp[:2], height], yaw, opened), 0.8)

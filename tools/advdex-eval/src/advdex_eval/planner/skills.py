@@ -13,7 +13,7 @@ from scipy.spatial.transform import Rotation
 
 from advdex_common import jaas
 from advdex_common.embodiments.base import jaas_to_wrist
-from advdex_eval.planner.grip import Grip
+from advdex_eval.planner.grip import THUMB, Grip
 from advdex_eval.planner.motion import HandPose, interpolate
 from advdex_eval.planner.wrap import Wrap
 from advdex_eval.tasks.base import pose
@@ -44,6 +44,12 @@ WRAP_OPEN = 0.02  # m: a wrap comes in (and lets go) shaped for a cylinder this 
 # m a wrap closes past the object's radius (the human hand's bottles: 0.01-0.015 held 40/40, 0.02 30/40)
 WRAP_SQUEEZE = 0.0125
 FLOOR_CLEARANCE = 0.005  # m the hand's lowest point keeps above the bottom of an object it wraps
+# the share of its pinch closing that the thumb makes in a side pinch (no wrap: the DexH13's bottles). Closed all
+# the way, the thumb, high on the bottle against the index only, and the fingers stacked below it made a couple
+# that tilted the bottle 21 degrees in the grip (elliptic friction cones keep it so: move_bottle / stack_bottle
+# 8 / 9 of 20); at 0.6, 0.7, 0.8 it tilts 8-9 degrees, 20 / 18, 20 / 18, 20 / 16; at 0.5 18 / 14; at 0.3 it
+# does not hold the bottle (0 / 0)
+SIDE_THUMB = 0.7
 
 
 class Wrapped(NamedTuple):
@@ -224,6 +230,8 @@ class Planner:
                 aperture = None
             elif side:
                 opened = self.grip.open_fingers  # flat: nothing stands off the palm on the way in
+                closed = self.grip.posture(aperture)  # the thumb only part of the way (SIDE_THUMB)
+                closed[THUMB] = opened[THUMB] + SIDE_THUMB * (closed[THUMB] - opened[THUMB])
             elif width + WRAP_MARGIN > self.grip.max_aperture if power is None else power:
                 # a power grasp from above: the palm comes down onto the object's top, the fingers open flat;
                 # a round object's is met with the thumb already opposed (closing moves it along the grip's

@@ -4,6 +4,7 @@ advdex-common's kinematic descriptions, and the mapping of their native vectors 
 
 from advdex_eval.sim.hand_model import HandModel
 from advdex_eval.sim.mjcf import (
+    IMPRATIO,
     TIMESTEP,
     WELD_SOLIMP,
     WELD_SOLREF,
@@ -18,6 +19,7 @@ from advdex_eval.sim.trees import EMBODIMENTS, hand_description, mirror_tree
 
 __all__ = [
     "EMBODIMENTS",
+    "IMPRATIO",
     "SKIN_TONES",
     "TIMESTEP",
     "WELD_SOLIMP",

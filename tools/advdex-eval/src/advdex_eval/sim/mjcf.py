@@ -22,6 +22,10 @@ WRIST_TARGET = "wrist_target"  # mocap body the wrist is welded to
 WRIST_JOINT = "wrist_free"  # the root body's free joint
 WRIST_WELD = "wrist_weld"
 TIMESTEP = 0.002  # s: physics at 500 Hz, 50 steps per 10 Hz control step
+# Friction: elliptic cones, their friction constraints 10 times as stiff as the normal ones (impratio). Under the
+# default pyramidal cones and impratio 1 the soft contacts crept: a tapered object slid down out of a pinch whose
+# pads' friction (1.5) is well over its sides' slope (0.51); docs/planner.md, "Success"
+IMPRATIO = 10.0
 # Weld: 10 ms time constant (5 physics steps), critically damped, and a stiff impedance: a 10 Hz target moving
 # 0.3 m/s is followed to 0.1 mm at each control step; a 1 kg hand sags 0.02 mm and 0.1 degree under gravity
 # (docs/sim-models.md; MuJoCo's default 0.02 s and solimp 0.9-0.95 let it sag 2 degrees).
@@ -135,7 +139,8 @@ def tree_to_mjcf(tree: KinematicTree, look: Style, model: str, cls: str) -> str:
     """An MJCF document of the tree with a floating, mocap-driven wrist; ``cls`` names its default class."""
     root = ET.Element("mujoco", model=model)
     ET.SubElement(root, "compiler", angle="radian", autolimits="true")
-    ET.SubElement(root, "option", timestep=_numbers([TIMESTEP]), integrator="implicitfast")
+    option = {"timestep": _numbers([TIMESTEP]), "integrator": "implicitfast", "cone": "elliptic"}
+    ET.SubElement(root, "option", option, impratio=_numbers([IMPRATIO]))
     asset = ET.SubElement(root, "asset")
     for name, attributes in look.materials.items():
         ET.SubElement(asset, "material", name=name, **attributes)
