@@ -29,7 +29,7 @@ except Exception as err:  # the GL backend does not load: import without it, mea
 
 import numpy as np  # noqa: E402
 
-from advdex_eval.sim import HandModel, hand_spec  # noqa: E402
+from advdex_eval.sim import IMPRATIO, HandModel, hand_spec  # noqa: E402
 
 CONTROL_STEPS, WARMUP = 60, 5
 PHYSICS_STEPS = 50  # 0.1 s at 500 Hz
@@ -62,6 +62,7 @@ SCENE = """
 
 def build() -> tuple[mujoco.MjModel, HandModel]:
     scene = mujoco.MjSpec.from_string(SCENE)
+    scene.option.cone, scene.option.impratio = mujoco.mjtCone.mjCONE_ELLIPTIC, IMPRATIO  # the task scenes' friction
     scene.attach(hand_spec("dexh13"), prefix="right/", frame=scene.worldbody.add_frame())
     model = scene.compile()
     return model, HandModel(model, "dexh13", "right", "right/")
