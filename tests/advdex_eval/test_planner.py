@@ -181,17 +181,18 @@ def test_a_wrap_holds_an_upright_object_against_the_palm_where_it_is_asked():
     assert not np.array_equal(loose, closed)
 
 
-def test_a_gripper_takes_the_doll_by_a_narrow_section_a_hand_wraps_its_middle():
+def test_a_grip_too_narrow_for_the_dolls_arms_takes_a_narrow_section_the_human_hand_its_middle():
     env = TaskEnv("box_doll", "gripper", render=False)
     env.reset(protocol("box_doll", 0)[0])
     widths, offsets = {}, {}
-    for embodiment in ("gripper", "dexh13"):
+    for embodiment in EMBODIMENTS:  # grips opening 8, 7.8 and 9.9 cm
         planner = Planner(env, grip(embodiment), np.random.default_rng(0))
         points = planner.points(env.info["target"], env.info["target_object"])
         centre, _, widths[embodiment] = planner.grasp_of(points)
         offsets[embodiment] = np.linalg.norm(centre[:2] - points[:, :2].mean(0))
-    assert widths["gripper"] < 0.05 < 0.065 < widths["dexh13"]  # the arms make the doll 7.4 cm across
-    assert 0.015 < offsets["gripper"] < 0.045 and offsets["dexh13"] < 0.025  # past the arms / over them
+    assert max(widths["gripper"], widths["dexh13"]) < 0.05 < 0.065 < widths["mano"]  # the arms: 7.4 cm across
+    assert 0.015 < min(offsets["gripper"], offsets["dexh13"]) and max(offsets.values()) < 0.045
+    assert offsets["mano"] < 0.025  # over the arms
 
 
 def scripted_trial(task: str, embodiment: str, number: int = 0) -> dict:

@@ -36,7 +36,7 @@ ROUND = 0.8  # an outline whose narrowest width is over this fraction of its wid
 # 12/20 at 1x, 8, 9, 5/20 harder)
 FLAT_SQUEEZE = 1.5
 SECTION = 0.03  # m: the length of a section of an object tried for a grasp when the whole is too wide
-WIDE_MARGIN = 0.02  # m: a band within this of a two-finger grip's widest is compared with its sections
+WIDE_MARGIN = 0.02  # m: a band within this of the grip's widest is compared with its sections
 ELONGATED = 0.10  # m: only an object at least this long is pinched by a section rather than whole
 OFF_MIDDLE = 0.5  # m of width a section's distance from the middle counts as
 SECTIONS = (None, *(s * d for d in np.arange(0.01, 0.065, 0.01) for s in (-1, 1)))  # offsets from its middle
@@ -147,19 +147,18 @@ class Planner:
         band = points[np.abs(points[:, 2] - z) < 0.015]
         band = band if len(band) >= 10 else points
         # the whole band first; if it is too wide, sections of it along its length (a doll's legs or torso, not
-        # its arms): for a hand the one nearest the middle (its fingers wrap what they reach), for a two-finger
-        # grip the narrowest, a section's distance from the middle counted as width (OFF_MIDDLE)
+        # its arms): the narrowest, a section's distance from the middle counted as width (OFF_MIDDLE)
         middle = band[:, :2].mean(axis=0)
         length = np.linalg.svd(band[:, :2] - middle, full_matrices=False)[2][0]
         along = (band[:, :2] - middle) @ length
         across = np.arctan2(length[1], length[0]) + np.pi / 2
-        found = []  # (cost, pinch) of a two-finger grip's candidates
+        found = []  # (cost, pinch) of the candidates
         for offset in SECTIONS:  # a section is pinched across the object's length only
             part = band if offset is None else band[np.abs(along - offset) < SECTION / 2]
             yaws = YAWS if offset is None else (across, across + np.pi)
             if len(part) >= 10 and (pinch := self._pinch(part, z, yaws, side)) is not None:
                 roomy = pinch[2] + WIDE_MARGIN <= self.grip.max_aperture or np.ptp(along) < ELONGATED
-                if self.grip.wraps or (offset is None and roomy):
+                if offset is None and roomy:
                     return pinch
                 found.append((pinch[2] + OFF_MIDDLE * abs(offset or 0.0), pinch))
         if not found:
