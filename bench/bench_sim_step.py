@@ -29,7 +29,7 @@ except Exception as err:  # the GL backend does not load: import without it, mea
 
 import numpy as np  # noqa: E402
 
-from advdex_eval.sim import IMPRATIO, HandModel, hand_spec  # noqa: E402
+from advdex_eval.sim import HandModel, hand_options, hand_spec  # noqa: E402
 
 CONTROL_STEPS, WARMUP = 60, 5
 PHYSICS_STEPS = 50  # 0.1 s at 500 Hz
@@ -40,7 +40,6 @@ SETTINGS = [(4, 4096, False, False), (4, 4096, True, False), (4, 4096, False, Tr
 SETTINGS += [(0, 1024, False, False), (0, 1024, True, False), (0, 1024, False, True)]
 SCENE = """
 <mujoco model="bench_dexh13">
-  <option timestep="0.002" integrator="implicitfast"/>
   <visual><global offwidth="96" offheight="96"/></visual>
   <asset>
     <texture name="checker" type="2d" builtin="checker" rgb1=".45 .40 .35" rgb2=".38 .33 .29" width="128" height="128"/>
@@ -62,7 +61,7 @@ SCENE = """
 
 def build() -> tuple[mujoco.MjModel, HandModel]:
     scene = mujoco.MjSpec.from_string(SCENE)
-    scene.option.cone, scene.option.impratio = mujoco.mjtCone.mjCONE_ELLIPTIC, IMPRATIO  # the task scenes' friction
+    hand_options(scene)  # the task scenes' physics
     scene.attach(hand_spec("dexh13"), prefix="right/", frame=scene.worldbody.add_frame())
     model = scene.compile()
     return model, HandModel(model, "dexh13", "right", "right/")

@@ -26,6 +26,7 @@ from advdex_eval.sim import (
     HandModel,
     hand_description,
     hand_mjcf,
+    hand_options,
     hand_spec,
 )
 from advdex_eval.sim.mjcf import COLLISION_GROUP, VISUAL_GROUP
@@ -59,8 +60,7 @@ def compiled(embodiment: str, side: str = "right") -> tuple[mujoco.MjModel, mujo
 def both_hands(embodiment: str) -> tuple[mujoco.MjModel, mujoco.MjData, list[HandModel]]:
     """A scene with the right and the left hand attached under prefixes, as a scene builder does."""
     scene = mujoco.MjSpec()
-    scene.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST  # the hands' own options
-    scene.option.cone, scene.option.impratio = mujoco.mjtCone.mjCONE_ELLIPTIC, IMPRATIO
+    hand_options(scene)
     for side in SIDES:
         scene.attach(hand_spec(embodiment, side), prefix=f"{side}/", frame=scene.worldbody.add_frame())
     model = scene.compile()

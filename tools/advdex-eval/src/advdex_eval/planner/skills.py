@@ -47,7 +47,7 @@ FLOOR_CLEARANCE = 0.005  # m the hand's lowest point keeps above the bottom of a
 # the share of its pinch closing that the thumb makes in a side pinch (no wrap: the DexH13's bottles). Closed all
 # the way, the thumb, high on the bottle against the index only, and the fingers stacked below it made a couple
 # that tilted the bottle 21 degrees in the grip (elliptic friction cones keep it so: move_bottle / stack_bottle
-# 8 / 9 of 20); at 0.6, 0.7, 0.8 it tilts 8-9 degrees, 20 / 18, 20 / 18, 20 / 16; at 0.5 18 / 14; at 0.3 it
+# 5 / 8 of 20); at 0.6, 0.7, 0.8 it tilts 8-9 degrees, 20 / 18, 20 / 18, 20 / 16; at 0.5 18 / 14; at 0.3 it
 # does not hold the bottle (0 / 0)
 SIDE_THUMB = 0.7
 

@@ -12,6 +12,7 @@ from advdex_eval.sim.mjcf import (
     WRIST_TARGET,
     WRIST_WELD,
     hand_mjcf,
+    hand_options,
     hand_spec,
 )
 from advdex_eval.sim.style import SKIN_TONES
@@ -30,6 +31,7 @@ __all__ = [
     "HandModel",
     "hand_description",
     "hand_mjcf",
+    "hand_options",
     "hand_spec",
     "mirror_tree",
 ]

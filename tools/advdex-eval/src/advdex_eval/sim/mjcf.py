@@ -190,6 +190,14 @@ def hand_mjcf(embodiment: str, side: str = "right", skin_tone: int = 0) -> str:
     )
 
 
+def hand_options(spec: mujoco.MjSpec) -> None:
+    """Give a scene the hands' own physics options (timestep, integrator, friction cone), as the hands' MJCF sets
+    them: attached into a scene whose options differ, a hand's are dropped with a warning."""
+    spec.option.timestep = TIMESTEP
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.option.cone, spec.option.impratio = mujoco.mjtCone.mjCONE_ELLIPTIC, IMPRATIO
+
+
 def hand_spec(embodiment: str, side: str = "right", skin_tone: int = 0) -> mujoco.MjSpec:
     """hand_mjcf as an MjSpec, ready to attach into a scene (``scene.attach(hand, prefix="right/")``)."""
     return mujoco.MjSpec.from_string(hand_mjcf(embodiment, side, skin_tone))

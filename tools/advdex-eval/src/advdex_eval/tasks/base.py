@@ -23,7 +23,7 @@ from advdex_common import jaas
 from advdex_common.embodiments import get_embodiment
 from advdex_common.embodiments.base import wrist_to_jaas
 from advdex_common.errors import InputError
-from advdex_eval.sim import EMBODIMENTS, IMPRATIO, TIMESTEP, WRIST_WELD, HandModel, hand_spec
+from advdex_eval.sim import EMBODIMENTS, WRIST_WELD, HandModel, hand_options, hand_spec
 
 HAND_PREFIX = "right/"
 META = "advdex_task"  # the custom text that carries the build's choices to reset
@@ -298,9 +298,7 @@ class Scene:
         self.meta: dict = {"task": task, "variant": variant, "things": {}, "distractors": []}
         self.spec = spec = mujoco.MjSpec()
         spec.modelname = task
-        spec.option.timestep = TIMESTEP
-        spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
-        spec.option.cone, spec.option.impratio = mujoco.mjtCone.mjCONE_ELLIPTIC, IMPRATIO
+        hand_options(spec)
         spec.visual.global_.offwidth = spec.visual.global_.offheight = image_size
         spec.visual.quality.offsamples, spec.visual.quality.shadowsize = 0, 1024
         spec.visual.headlight.ambient = self.look.ambient
