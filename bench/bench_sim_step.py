@@ -3,8 +3,9 @@
 
 Run: ``uv run python bench/bench_sim_step.py`` (sets MUJOCO_GL=egl unless set). The scene: the right DexH13 hand
 (advdex_eval.sim) closing its fingers over a box on a reflective, checkered table, one shadow-casting light, one
-fixed camera. The render settings (MuJoCo's defaults: 4x multisampling, 4096 shadow map, shadows and reflections
-on) run round-robin, each on its own MjData, so that a load change on a shared machine hits all of them alike.
+fixed camera. The render settings (MuJoCo's defaults: 4x multisampling, 4096 shadow map, round geoms in 28
+slices, shadows and reflections on; and the task scenes', ``sim.render.QUALITY``) run round-robin, each on its
+own MjData, so that a load change on a shared machine hits all of them alike.
 Prints one JSON line per setting: medians (ms, wall clock) of the physics (50 mj_step), the render
 (update_scene + render) and the whole control step, the step's process CPU time (all threads, Mesa's included:
 less sensitive to other jobs on the machine), and the load average; if rendering is unavailable, one line
@@ -30,14 +31,18 @@ except Exception as err:  # the GL backend does not load: import without it, mea
 import numpy as np  # noqa: E402
 
 from advdex_eval.sim import HandModel, hand_options, hand_spec  # noqa: E402
+from advdex_eval.sim.render import QUALITY  # noqa: E402
 
 CONTROL_STEPS, WARMUP = 60, 5
 PHYSICS_STEPS = 50  # 0.1 s at 500 Hz
 SIZE = 96
 TARGET_MS = 10.0
-# (offscreen multisamples, shadow map size, shadows, reflections)
-SETTINGS = [(4, 4096, False, False), (4, 4096, True, False), (4, 4096, False, True), (4, 4096, True, True)]
-SETTINGS += [(0, 1024, False, False), (0, 1024, True, False), (0, 1024, False, True)]
+# (offscreen multisamples, shadow map size, slices of round geoms, shadows, reflections): MuJoCo's defaults
+# (4, 4096, 28), without multisampling and with the smaller map, and the task scenes' settings (sim.render.QUALITY)
+PROJECT = (QUALITY["offsamples"], QUALITY["shadowsize"], QUALITY["numslices"])
+SETTINGS = [(4, 4096, 28, False, False), (4, 4096, 28, True, False), (4, 4096, 28, False, True)]
+SETTINGS += [(4, 4096, 28, True, True), (0, 1024, 28, False, False), (0, 1024, 28, True, False)]
+SETTINGS += [(0, 1024, 28, False, True), (*PROJECT, False, False), (*PROJECT, True, False)]
 SCENE = """
 <mujoco model="bench_dexh13">
   <visual><global offwidth="96" offheight="96"/></visual>
@@ -74,13 +79,14 @@ def pose(hand: HandModel, k: int) -> np.ndarray:
     return np.concatenate([[-0.07, 0.0, 0.1 - 0.02 * closure], [np.pi, 0.0, 0.0], joints])
 
 
-def renderers(model: mujoco.MjModel) -> dict[tuple[int, int], mujoco.Renderer]:
-    """One renderer per (multisamples, shadow map size): both are fixed when the GL context is made."""
+def renderers(model: mujoco.MjModel) -> dict[tuple[int, int, int], mujoco.Renderer]:
+    """One renderer per (multisamples, shadow map size, slices): all are fixed when the GL context is made."""
     made = {}
-    for samples, shadow_size, _, _ in SETTINGS:
-        if (samples, shadow_size) not in made:
-            model.vis.quality.offsamples, model.vis.quality.shadowsize = samples, shadow_size
-            made[samples, shadow_size] = mujoco.Renderer(model, SIZE, SIZE)
+    for key in {setting[:3] for setting in SETTINGS}:
+        quality = model.vis.quality
+        quality.offsamples, quality.shadowsize, quality.numslices = key
+        quality.numstacks = QUALITY["numstacks"] if key[2] == QUALITY["numslices"] else 16
+        made[key] = mujoco.Renderer(model, SIZE, SIZE)
     return made
 
 
@@ -91,19 +97,19 @@ def main() -> None:
     except Exception as err:  # no GL context: report the physics alone
         made = {}
         print(json.dumps({"bench": "sim_step", "render": "unavailable", "gl": GL, "reason": str(err)}), flush=True)
-    settings = SETTINGS if made else [(None, None, False, False)]
+    settings = SETTINGS if made else [(None, None, None, False, False)]
     datas = [mujoco.MjData(model) for _ in settings]
     for data in datas:
         hand.set_native(data, pose(hand, 0))
     times = {setting: {"physics": [], "render": [], "step": [], "cpu_step": []} for setting in settings}
     for k in range(WARMUP + CONTROL_STEPS):
         for setting, data in zip(settings, datas, strict=True):
-            samples, shadow_size, shadows, reflections = setting
+            *key, shadows, reflections = setting
             start, cpu_start = time.perf_counter(), time.process_time()
             hand.drive(model, data, pose(hand, k), PHYSICS_STEPS)  # TaskEnv.step's physics: targets ramped
             physics = time.perf_counter()
             if made:
-                renderer = made[samples, shadow_size]
+                renderer = made[tuple(key)]
                 renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = shadows
                 renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = reflections
                 renderer.update_scene(data, camera="front")
@@ -113,10 +119,10 @@ def main() -> None:
                 spans = {"physics": physics - start, "render": end - physics, "step": end - start}
                 for key, value in (spans | {"cpu_step": cpu_end - cpu_start}).items():
                     times[setting][key].append(1000 * value)
-    for (samples, shadow_size, shadows, reflections), measured in times.items():
+    for (samples, shadow_size, slices, shadows, reflections), measured in times.items():
         medians = {f"{key}_ms": round(statistics.median(v), 3) for key, v in measured.items()}
         record = {"bench": "sim_step", "scene": "dexh13 + table + box, 96x96", "gl": GL}
-        record |= {"rendered": bool(made), "offsamples": samples, "shadowsize": shadow_size}
+        record |= {"rendered": bool(made), "offsamples": samples, "shadowsize": shadow_size, "numslices": slices}
         record |= {"shadows": shadows, "reflections": reflections, **medians}
         record |= {"target_ms": TARGET_MS, "meets_target": medians["step_ms"] <= TARGET_MS if made else None}
         record |= {"control_steps": CONTROL_STEPS, "cpus": os.cpu_count(), "load_avg_1min": os.getloadavg()[0]}

@@ -20,6 +20,7 @@ from scipy.spatial.transform import Rotation
 
 from advdex_common.errors import InputError
 from advdex_eval.sim import EMBODIMENTS, IMPRATIO, HandModel, hand_description
+from advdex_eval.sim.render import QUALITY
 from advdex_eval.tasks import HUMAN_ONLY_TASKS, SEEN_TASKS, TASKS, VARIANTS, TrialSpec, get_task, protocol
 from advdex_eval.tasks import objects as catalogue
 from advdex_eval.tasks.base import (
@@ -113,6 +114,7 @@ def test_every_task_builds_and_resets_for_every_embodiment(task, embodiment):
     assert model.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     assert model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC and model.opt.impratio == IMPRATIO
     assert mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, "main") >= 0
+    assert {name: getattr(model.vis.quality, name) for name in QUALITY} == QUALITY
     hand = HandModel(model, embodiment, "right", HAND_PREFIX)
     wrist = [hand.embodiment.hand_to_jaas(n, "right")[:9] for n in (hand.read_native(data), home_native(embodiment))]
     np.testing.assert_allclose(*wrist, atol=5e-3)  # at home (the wrist's JAAS slots: axis-angle is ambiguous at pi)

@@ -15,6 +15,18 @@ import os
 
 import mujoco
 
+# The task scenes' offscreen quality: no multisampling, a 1024 shadow map, and round geoms (capsules, cylinders,
+# spheres) drawn with 16 slices and 8 stacks instead of MuJoCo's 28 and 16. In software, a 96x96 frame of the
+# DexH13's grasp_single scene took 6-8 ms with 28 x 16 and 3-4.4 ms with 16 x 8; the facets' departure from a
+# 1 cm capsule (0.2 mm) is a thirtieth of a pixel at 96 px (docs/sim-models.md, "Speed").
+QUALITY = {"offsamples": 0, "shadowsize": 1024, "numslices": 16, "numstacks": 8}
+
+
+def set_quality(quality) -> None:
+    """Give a spec's ``visual.quality`` (or a model's ``vis.quality``, before its renderers are made) QUALITY."""
+    for name, value in QUALITY.items():
+        setattr(quality, name, value)
+
 
 @functools.cache
 def _import_triton_first() -> None:

@@ -24,6 +24,7 @@ from advdex_common.embodiments import get_embodiment
 from advdex_common.embodiments.base import wrist_to_jaas
 from advdex_common.errors import InputError
 from advdex_eval.sim import EMBODIMENTS, WRIST_WELD, HandModel, hand_options, hand_spec
+from advdex_eval.sim.render import set_quality
 
 HAND_PREFIX = "right/"
 META = "advdex_task"  # the custom text that carries the build's choices to reset
@@ -300,7 +301,7 @@ class Scene:
         spec.modelname = task
         hand_options(spec)
         spec.visual.global_.offwidth = spec.visual.global_.offheight = image_size
-        spec.visual.quality.offsamples, spec.visual.quality.shadowsize = 0, 1024
+        set_quality(spec.visual.quality)
         spec.visual.headlight.ambient = self.look.ambient
         spec.visual.headlight.diffuse = (0.25, 0.25, 0.25)
         builtin = {"checker": mujoco.mjtBuiltin.mjBUILTIN_CHECKER, "gradient": mujoco.mjtBuiltin.mjBUILTIN_GRADIENT}
