@@ -4,17 +4,19 @@ scripted trials succeed and are reproducible."""
 
 from __future__ import annotations
 
+import itertools
 from pathlib import Path
 
 import mujoco
 import numpy as np
 import pytest
+from scipy.spatial import Delaunay
 
 from advdex_common import jaas, rotations
 from advdex_common.embodiments import get_embodiment, mano, mapped
 from advdex_common.errors import InputError
 from advdex_eval.env import TaskEnv
-from advdex_eval.planner import ScriptedPolicy
+from advdex_eval.planner import ScriptedPolicy, plans
 from advdex_eval.planner.grip import _Posable, _solver_sources, grip, solve_grip
 from advdex_eval.planner.skills import Planner, round_outline
 from advdex_eval.planner.wrap import _polar, _Surface, wrap
@@ -193,6 +195,52 @@ def test_a_grip_too_narrow_for_the_dolls_arms_takes_a_narrow_section_the_human_h
     assert max(widths["gripper"], widths["dexh13"]) < 0.05 < 0.065 < widths["mano"]  # the arms: 7.4 cm across
     assert 0.015 < min(offsets["gripper"], offsets["dexh13"]) and max(offsets.values()) < 0.045
     assert offsets["mano"] < 0.025  # over the arms
+
+
+@pytest.mark.parametrize("number", [1, 2, 8, 16, 17])  # three objects each, up to 7 cm across
+def test_packing_puts_the_objects_apart_inside_the_basket(number):
+    env = TaskEnv("grasp_multi", "mano", render=False)
+    env.reset(protocol("grasp_multi", 0)[number])
+    planner, targets, box = (
+        Planner(env, grip("mano"), np.random.default_rng(0)),
+        env.info["targets"],
+        env.info["receptacle"],
+    )
+    lies, spots = plans.packing(planner, targets, targets, box)
+    placed = []
+    for target, lie, spot in zip(targets, lies, spots, strict=True):
+        points = planner.points(target)[:, :2]
+        placed.append(plans.turned(points - points.mean(0), plans.footprint(planner, target, None)[0], lie) + spot)
+    gaps = plans.clearances(placed, np.asarray(box["inner"]))
+    assert gaps.min() > 0.005  # 5 mm at least between any two and from every wall
+    for a, b in itertools.combinations(placed, 2):  # no point of one inside the other's outline
+        assert (Delaunay(a).find_simplex(b) < 0).all() and (Delaunay(b).find_simplex(a) < 0).all()
+
+
+def test_packing_turns_a_doll_that_does_not_fit_as_it_lies_and_leaves_a_block():
+    env = TaskEnv("box_doll", "mano", render=False)
+    env.reset(protocol("box_doll", 0)[0])
+    planner, box = Planner(env, grip("mano"), np.random.default_rng(0)), env.info["receptacle"]
+    (lie,), spots = plans.packing(planner, [env.info["target"]], [env.info["target_object"]], box)
+    assert lie is not None and abs(lie[int(np.argmax(box["inner"]))]) > 0.99 and np.allclose(spots, 0, atol=0.01)
+    env = TaskEnv("grasp_single", "mano", render=False)
+    env.reset(protocol("grasp_single", 0)[0])  # the red block
+    planner = Planner(env, grip("mano"), np.random.default_rng(0))
+    assert plans.packing(planner, [env.info["target"]], [env.info["target_object"]], env.info["receptacle"])[0] == [
+        None
+    ]
+
+
+@pytest.mark.parametrize("embodiment", EMBODIMENTS)
+def test_a_pinch_beside_a_wall_comes_down_with_its_fingers_clear_of_it(embodiment):
+    env = TaskEnv("grasp_multi", embodiment, render=False)
+    env.reset(protocol("grasp_multi", 0)[8])  # the ball 1.1 cm from the basket's wall
+    planner = Planner(env, grip(embodiment), np.random.default_rng(0))
+    points, around = planner.points("yellow_ball"), planner.around("yellow_ball")
+    clear = [planner.clear(points.mean(0), yaw, 0.07, around) for yaw in np.radians(np.arange(0, 360, 15))]
+    assert 0 < sum(clear) < len(clear)  # the wall blocks some yaws, not all
+    centre, yaw, width = planner.grasp_of(points, around=around)
+    assert planner.clear(centre, yaw, width, around)
 
 
 def scripted_trial(task: str, embodiment: str, number: int = 0) -> dict:

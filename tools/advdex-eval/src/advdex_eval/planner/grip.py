@@ -61,6 +61,7 @@ class Grip:
     squeeze: float = 0.04  # m the grip closes past an object's width: more for softer finger servos
     midpoints: np.ndarray | None = None  # (A, 3) the tips' midpoint at each aperture (drifts from centre)
     depths: np.ndarray | None = None  # (A,) m the hand's collision geoms reach past the midpoint along the approach
+    spread: float = 0.0  # m the finger side's tips reach either way across the axis and approach (widest grip)
 
     def posture(self, aperture: float) -> np.ndarray:
         """The 45 finger slots opening the grip ``aperture`` metres (interpolated; clamped at the widest; below the
@@ -278,6 +279,7 @@ def solve_grip(embodiment: str) -> Grip:
     centre, axis = (t + f) / 2, (f - t) / np.linalg.norm(f - t)
     approach = centre - axis * (centre @ axis)
     approach /= np.linalg.norm(approach)
+    spread = float(np.ptp(hand.data.site_xpos[hand.sides[1]] @ np.cross(approach, axis))) / 2
     postures, reached, midpoints, depths, v = [], [], [], [], widest
     for width in APERTURES[::-1]:
         v = solve(width, v, (centre, axis), depth).x
@@ -289,4 +291,4 @@ def solve_grip(embodiment: str) -> Grip:
     reach = float(centre @ approach) - _palm_depth(hand, approach)
     solved = [np.array(values[::-1]) for values in (reached, postures, midpoints, depths)]
     return Grip(embodiment, solved[0], solved[1], centre, axis, approach, np.zeros(45), reach, squeeze(hand.model),
-                solved[2], solved[3])  # fmt: skip
+                solved[2], solved[3], spread)  # fmt: skip

@@ -5,6 +5,8 @@ until the button is in)."""
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 
 from advdex_eval.planner.skills import Planner, Rows, rotation_about
@@ -14,7 +16,10 @@ from advdex_eval.tasks.grasp_single import in_receptacle
 UP = np.array([0.0, 0.0, 1.0])
 TALL = 0.08  # m: objects taller than this are grasped near their top, from above
 BOTTLE_GRASP = 0.07  # m over a bottle's bottom: the middle of its body, near its centre of mass
-LONG = 0.12  # m: objects longer than this are turned along the box before they are put in
+# packing objects into a box: an object is elongated (it is worth turning to fit) when ELONGATED_RATIO times
+# longer than wide (a cube's or a ball's longest extent has no direction); the end spots keep PACK_MARGIN (m) from
+# the walls; a gap counts up to ROOM (m), and a turn must gain TURN_COST (m) of room
+ELONGATED_RATIO, PACK_MARGIN, ROOM, TURN_COST, LEAST_GAP = 1.3, 0.01, 0.02, 0.005, 3.0
 
 
 def grasp_height(p: Planner, body: str, key: str | None = None, below_top: float = 0.03) -> float | None:
@@ -28,32 +33,112 @@ def in_box(p: Planner, body: str, box: dict) -> bool:
     return in_receptacle(p.env.model, p.env.data, body, body, box)[0]
 
 
+def footprint(p: Planner, body: str, key: str | None) -> tuple[np.ndarray, float, float]:
+    """An object's outline seen from above now: its longest horizontal axis (unit, xy), its length along that axis
+    and its width across it."""
+    points = p.points(body, key)[:, :2]
+    axes = np.linalg.svd(points - points.mean(0), full_matrices=False)[2]
+    length, width = (float(np.ptp(points @ axis)) for axis in axes)
+    return axes[0], length, width
+
+
+def packing(p: Planner, targets: list[str], keys: list[str], box: dict) -> tuple[list, np.ndarray]:
+    """Where the targets go in the open box: (for each, the direction its longest extent lies along when it is
+    put down, None for a target that is not elongated (ELONGATED_RATIO); its spot, xy from the box's centre).
+    The layouts tried (``spread``: along the box's middle line, or zigzag) have each elongated target lying as it
+    lies now or turned along the box's length, its width or either diagonal (TURN_COST); the layout kept leaves
+    the most room: LEAST_GAP times the least gap between the outlines and to the walls, plus each gap up to ROOM
+    (one target: at the centre, turned only if that gives it more room)."""
+    inner = np.asarray(box["inner"], float)
+    outlines, axes, options = [], [], []
+    for target, key in zip(targets, keys, strict=True):
+        points = p.points(target, key)[:, :2]
+        outlines.append((points - points.mean(0))[::8])
+        axis, length, width = footprint(p, target, key)
+        axes.append(axis)
+        turns = [np.array([np.cos(a), np.sin(a)]) for a in np.radians([0, 45, 90, 135])]
+        options.append([axis, *turns] if length >= ELONGATED_RATIO * width else [None])
+    best = (-np.inf, None, None)
+    for zigzag in (False, True) if len(targets) > 1 else (False,):
+        for lies in itertools.product(*options):
+            shapes = [turned(*shape) for shape in zip(outlines, axes, lies, strict=True)]
+            spots = spread(shapes, inner, zigzag)
+            gaps = clearances([shape + spot for shape, spot in zip(shapes, spots, strict=True)], inner)
+            turns = sum(lie is not None and lie is not choice[0] for lie, choice in zip(lies, options, strict=True))
+            room = LEAST_GAP * float(gaps.min()) + float(np.minimum(gaps, ROOM).sum()) - TURN_COST * turns
+            if room > best[0]:
+                best = (room, list(lies), spots)
+    return best[1], best[2]
+
+
+def turned(outline: np.ndarray, axis: np.ndarray, lie: np.ndarray | None) -> np.ndarray:
+    """An outline (xy about its middle) turned so that its longest extent, along ``axis`` now, lies along ``lie``
+    (None: as it is)."""
+    if lie is None:
+        return outline
+    turn = np.arctan2(lie[1], lie[0]) - np.arctan2(axis[1], axis[0])
+    c, s = np.cos(turn), np.sin(turn)
+    return outline @ np.array([[c, s], [-s, c]])
+
+
+def spread(shapes: list[np.ndarray], inner: np.ndarray, zigzag: bool) -> np.ndarray:
+    """Spots (xy from the box's centre) for outlines in order along the box's length: on its middle line with
+    equal gaps between them and to the end walls; or, ``zigzag``, the first and last as far out as they fit
+    PACK_MARGIN inside the walls and the others evenly between, each as far to one side as it fits, sides
+    alternating (three 7 cm objects in a basket 15 x 19 cm)."""
+    k = int(np.argmax(inner))
+    line, side = np.eye(2)[k], np.eye(2)[1 - k]
+    low, high = np.array([s[:, k].min() for s in shapes]), np.array([s[:, k].max() for s in shapes])
+    if not zigzag:
+        gap = (2 * inner[k] - (high - low).sum()) / (len(shapes) + 1)
+        along = -inner[k] + gap * np.arange(1, len(shapes) + 1) + np.cumsum([0.0, *(high - low)[:-1]]) - low
+        return along[:, None] * line
+    room = [inner - PACK_MARGIN - np.abs(s).max(axis=0) for s in shapes]
+    along = np.linspace(-room[0][k], room[-1][k], len(shapes))
+    across = [(-1) ** n * max(0.0, r[1 - k]) for n, r in enumerate(room)]
+    return along[:, None] * line + np.array(across)[:, None] * side
+
+
+def clearances(shapes: list[np.ndarray], inner: np.ndarray) -> np.ndarray:
+    """The gaps (m) between placed outlines (xy from the box's centre; negative where they overlap: the widest
+    separation along the line between their middles and the box's axes) and between each and the walls."""
+    gaps = [float((inner - np.abs(shape)).min()) for shape in shapes]
+    for a, b in itertools.combinations(shapes, 2):
+        between = b.mean(0) - a.mean(0)
+        directions = [between / max(np.linalg.norm(between), 1e-9), *np.eye(2)]
+        gaps.append(max(separation(a, b, d) for d in directions))
+    return np.array(gaps)
+
+
+def separation(a: np.ndarray, b: np.ndarray, direction: np.ndarray) -> float:
+    """How far apart two outlines are along ``direction`` (negative: they overlap along it), either order."""
+    pa, pb = a @ direction, b @ direction
+    return float(max(pb.min() - pa.max(), pa.min() - pb.max()))
+
+
 def pick_into(p: Planner, targets: list[str], box: dict, keys: list[str] | None = None, rounds: int = 3) -> Rows:
-    """Every target into the open box, one after another, each to its own spot along the box's length; the
-    ones not in the box afterwards (dropped, knocked out) are picked again from where they are, ``rounds`` times
-    at most."""
+    """Every target into the open box, one after another, each to its own spot along the box's length, turned as
+    ``packing`` says; the ones not in the box afterwards (dropped, knocked out) are picked again from where they
+    are, ``rounds`` times at most."""
     keys = keys or targets
-    long_axis = np.array([1.0, 0.0]) if box["inner"][0] >= box["inner"][1] else np.array([0.0, 1.0])
-    spots = np.linspace(-1, 1, len(targets)) * (max(box["inner"]) - 0.045) if len(targets) > 1 else [0.0]
+    lies, spots = packing(p, targets, keys, box)
     for _ in range(rounds):
-        todo = [(t, k, s) for t, k, s in zip(targets, keys, spots, strict=True) if not in_box(p, t, box)]
-        for target, key, spot in todo:
+        todo = [plan for plan in zip(targets, keys, lies, spots, strict=True) if not in_box(p, plan[0], box)]
+        for target, key, lie, spot in todo:
             if not p.on_table(target, key):
                 continue
             yield from p.pick(target, key, height=grasp_height(p, target, key))
-            yield from align(p, target, key, long_axis)
-            xy = np.asarray(box["pos"][:2]) + spot * long_axis
+            if lie is not None:  # also undoes a turn in the grip
+                yield from align(p, target, key, lie)
+            xy = np.asarray(box["pos"][:2]) + spot
             yield from p.place(target, xy, floor=0.0, over=box["height"] + 0.04, key=key)
 
 
 def align(p: Planner, body: str, key: str | None, direction: np.ndarray) -> Rows:
-    """Turn a long held object (over LONG) about the vertical through the grip until its longest horizontal
-    extent lies along ``direction`` (the smaller of the two turns): a 16 cm doll then fits a box 19 cm long."""
-    points = p.points(body, key)[:, :2]
-    length = np.linalg.svd(points - points.mean(0), full_matrices=False)[2][0]
-    if np.ptp(points @ length) < LONG:
-        return
-    turn = np.arctan2(direction[1], direction[0]) - np.arctan2(length[1], length[0])
+    """Turn a held object about the vertical through the grip until its longest horizontal extent lies along
+    ``direction`` (the smaller of the two turns)."""
+    axis, _, _ = footprint(p, body, key)
+    turn = np.arctan2(direction[1], direction[0]) - np.arctan2(axis[1], axis[0])
     turn = (turn + np.pi / 2) % np.pi - np.pi / 2
     p.yaw += turn
     yield p.go(p.held_at(p.grip_centre()), max(0.4, abs(turn)))

@@ -16,7 +16,7 @@ from advdex_common.embodiments.base import jaas_to_wrist
 from advdex_eval.planner.grip import THUMB, Grip
 from advdex_eval.planner.motion import HandPose, interpolate
 from advdex_eval.planner.wrap import Wrap
-from advdex_eval.tasks.base import pose
+from advdex_eval.tasks.base import pose, read_meta
 from advdex_eval.tasks.objects import CATALOGUE
 
 Rows = Iterator[np.ndarray]
@@ -43,6 +43,8 @@ SECTIONS = (None, *(s * d for d in np.arange(0.01, 0.065, 0.01) for s in (-1, 1)
 WRAP_OPEN = 0.02  # m: a wrap comes in (and lets go) shaped for a cylinder this much wider than the object
 # m a wrap closes past the object's radius (the human hand's bottles: 0.01-0.015 held 40/40, 0.02 30/40)
 WRAP_SQUEEZE = 0.0125
+OPEN_CLEARANCE = 0.035  # m a pinch opens wider than the object it comes down on
+FINGER_ROOM = 0.012  # m from the line of a pinch's opened tips to anything beside the object (a finger's radius)
 FLOOR_CLEARANCE = 0.005  # m the hand's lowest point keeps above the bottom of an object it wraps
 # the share of its pinch closing that the thumb makes in a side pinch (no wrap: the DexH13's bottles). Closed all
 # the way, the thumb, high on the bottle against the index only, and the fingers stacked below it made a couple
@@ -53,12 +55,10 @@ SIDE_THUMB = 0.7
 
 
 class Wrapped(NamedTuple):
-    """A held wrap: the hand's world rotation, the canonical point it holds the object's axis at, and the
-    looser posture it came in (and lets go) with."""
+    """A held wrap: the hand's world rotation and the canonical point it holds the object's axis at."""
 
     rotation: np.ndarray
     point: np.ndarray
-    loose: np.ndarray
 
 
 def round_outline(points: np.ndarray) -> bool:
@@ -87,6 +87,7 @@ class Planner:
         self.pose = HandPose(rotation, position, hand[jaas.FINGER_JOINTS])
         self.yaw, self.side, self.picked = 0.0, False, None  # the last grasp, and the last pick's arguments
         self.wrapped: Wrapped | None = None  # the last grasp, when it was a wrap
+        self.came_in: np.ndarray | None = None  # the finger posture the last grasp came in with (it lets go to it)
 
     # ------------------------------------------------------------------ geometry
 
@@ -132,12 +133,13 @@ class Planner:
         """How far the forearm (canonical +X) points forward (+x) at ``yaw``: lower is more natural."""
         return float(self.hand_at(np.zeros(3), yaw, turn=self.turn_of(yaw, side)).rotation[0, 0])
 
-    def grasp_of(self, points: np.ndarray, height: float | None = None, side: bool = False,
-                 palm_gap: float = PALM_GAP) -> tuple[np.ndarray, float, float]:  # fmt: skip
+    def grasp_of(self, points: np.ndarray, height: float | None = None, side: bool = False, palm_gap: float = PALM_GAP,
+                 around: np.ndarray | None = None) -> tuple[np.ndarray, float, float]:  # fmt: skip
         """Where and how to pinch an object given its world points: (centre, yaw, width across the pinch). The
         centre is at the middle of the object's height (at least 1.2 cm up, at most 3 cm under its top, the palm
         at least ``palm_gap`` over the top) or at ``height``; the yaw makes the object narrowest across the
-        pinch, then the forearm most natural (for a grasp from above, or from the side with ``side``)."""
+        pinch, then the forearm most natural (for a grasp from above, or from the side with ``side``), among the
+        yaws at which the opened fingers come down clear of the points ``around`` it (``clear``), if any are."""
         bottom, top = points[:, 2].min(), points[:, 2].max()
         if height is None:
             z = np.clip(bottom + LOW * (top - bottom), bottom + 0.012, max(top - 0.03, bottom + 0.012))
@@ -156,7 +158,7 @@ class Planner:
         for offset in SECTIONS:  # a section is pinched across the object's length only
             part = band if offset is None else band[np.abs(along - offset) < SECTION / 2]
             yaws = YAWS if offset is None else (across, across + np.pi)
-            if len(part) >= 10 and (pinch := self._pinch(part, z, yaws, side)) is not None:
+            if len(part) >= 10 and (pinch := self._pinch(part, z, yaws, side, around)) is not None:
                 roomy = pinch[2] + WIDE_MARGIN <= self.grip.max_aperture or np.ptp(along) < ELONGATED
                 if offset is None and roomy:
                     return pinch
@@ -165,7 +167,8 @@ class Planner:
             raise RuntimeError(f"the object is wider than the {self.grip.embodiment} grip opens")
         return min(found, key=lambda f: f[0])[1]
 
-    def _pinch(self, band: np.ndarray, z: float, yaws, side: bool) -> tuple[np.ndarray, float, float] | None:
+    def _pinch(self, band: np.ndarray, z: float, yaws, side: bool,
+               around: np.ndarray | None = None) -> tuple[np.ndarray, float, float] | None:  # fmt: skip
         """The best pinch of one horizontal band of points at height z over ``yaws``, or None if none fits."""
         centre = np.array([*band[:, :2].mean(axis=0), z])
         best = None
@@ -178,9 +181,29 @@ class Planner:
             middle = centre.copy()  # the middle of the extent across the pinch, the mean along the other way
             middle[:2] += ((across.max() + across.min()) / 2 - centre[:2] @ u) * u
             cost = width + 0.03 * self.comfort(yaw, side)
+            if around is not None and not side and not self.clear(middle, yaw, width, around):
+                cost += 1.0  # only if every yaw is blocked
             if best is None or cost < best[0]:
                 best = (cost, middle, float(yaw), width)
         return None if best is None else best[1:]
+
+    def clear(self, centre: np.ndarray, yaw: float, width: float, around: np.ndarray) -> bool:
+        """Whether a pinch from above at ``centre`` and ``yaw`` of an object ``width`` wide comes down with its
+        opened fingers FINGER_ROOM clear of the points ``around`` (other objects, walls): the thumb side's tip and
+        the finger side's row of tips (``Grip.spread`` either way), as far apart as the pre-shape opens them, and
+        everything over them."""
+        u = np.array([np.cos(yaw), np.sin(yaw)])
+        half = min(width + OPEN_CLEARANCE, self.grip.max_aperture) / 2
+        low = around[around[:, 2] > centre[2] - self.grip.depth_at(2 * half), :2] - centre[:2]
+        along, aside = low @ u, low @ np.array([-u[1], u[0]])
+        thumb = np.hypot(along + half, aside)
+        fingers = np.hypot(along - half, np.maximum(np.abs(aside) - self.grip.spread, 0.0))
+        return bool(len(low) == 0 or min(thumb.min(), fingers.min()) > FINGER_ROOM)
+
+    def around(self, body: str) -> np.ndarray:
+        """World surface points of everything in the scene but ``body`` (objects, fixtures, distractors), now."""
+        things = read_meta(self.env.model)["things"]
+        return np.concatenate([self.points(name, key)[::4] for name, key in things.items() if name != body])
 
     # ------------------------------------------------------------------ moves
 
@@ -212,13 +235,13 @@ class Planner:
         open, back off and grasp again from where it lies, up to ``tries`` times."""
         self.picked = (body, key, lift, height, side, power)
         for attempt in range(tries):
-            points = self.points(body, key)
+            points, around = self.points(body, key), self.around(body)
             bottom = float(points[:, 2].min())
-            centre, yaw, width = self.grasp_of(points, height, side)
+            centre, yaw, width = self.grasp_of(points, height, side, around=around)
             if attempt:
                 yield from self.release(0.06)
             self.yaw, self.side, self.wrapped = yaw, side, None
-            opened = self.grip.posture(min(width + 0.035, self.grip.max_aperture))
+            opened = self.grip.posture(min(width + OPEN_CLEARANCE, self.grip.max_aperture))
             # a pinch closes past the object; harder on flat sides, whose contact normals lie along the pinch
             # wherever the tips land, than on a curved one, which a hard squeeze pops out (module constants)
             round_ = round_outline(points)
@@ -236,7 +259,7 @@ class Planner:
                 # a round object's is met with the thumb already opposed (closing moves it along the grip's
                 # axis: swept in from the side, it rolled a ball out of the grip, DexH13 17/20 -> 20/20)
                 opened = self.grip.thumb_opposed() if round_ else self.grip.open_fingers
-                centre, yaw, width = self.grasp_of(points, height, side, palm_gap=0.0)
+                centre, yaw, width = self.grasp_of(points, height, side, palm_gap=0.0, around=around)
                 self.yaw = yaw
                 aperture = width - self.grip.squeeze
             ready = centre
@@ -256,6 +279,7 @@ class Planner:
             if side:
                 yield self.go(self.held_at(ready + self.jitter(0.001), fingers=opened), 0.8)
             yield self.go(self.held_at(centre + self.jitter(0.001), fingers=opened), 0.8)
+            self.came_in = opened
             yield self.go(self.held_at(centre, aperture, closed), 0.5)
             yield self.hold(0.3)
             yield self.go(self.pose.but(position=self.pose.position + [0, 0, lift]), 1.2)
@@ -271,7 +295,7 @@ class Planner:
         world = np.stack([np.cross(-approach, -DOWN), -approach, -DOWN], axis=1)  # the cylinder's frame, upright
         rotation = world @ wrap.frame(radius).T
         loose = wrap.posture(radius + WRAP_OPEN)
-        self.wrapped = Wrapped(rotation, wrap.centres[k], loose)
+        self.wrapped = Wrapped(rotation, wrap.centres[k])
         height = max(float(centre[2]), bottom + FLOOR_CLEARANCE - float(wrap.lowest[k]))
         return np.array([*centre[:2], height]), loose, wrap.posture(radius - WRAP_SQUEEZE)
 
@@ -279,16 +303,17 @@ class Planner:
         """The hand pose holding ``centre`` as the last grasp did: hand_at with its yaw and approach (from above
         or from the side), or a wrap's rotation with its axis point at ``centre``."""
         if self.wrapped is not None:
-            rotation, point, _ = self.wrapped
+            rotation, point = self.wrapped
             fingers = self.pose.fingers if fingers is None else fingers
             return HandPose(rotation, np.asarray(centre, float) - rotation @ point, fingers)
         return self.hand_at(centre, self.yaw, aperture, self.turn_of(self.yaw, self.side), fingers)
 
     def release(self, back: float = 0.12) -> Rows:
-        """Open the hand and back off ``back`` metres: up, or first out along the approach after a side grasp
-        (a wrap opens only to the posture it came in with until it is out, then flat: opened flat at once, the
-        fingers and thumb swept the object over)."""
-        loose = self.grip.open_fingers if self.wrapped is None else self.wrapped.loose
+        """Open the hand and back off ``back`` metres: up, or first out along the approach after a side grasp.
+        The hand opens only to the posture the grasp came in with until it is out, then flat: opened flat at once,
+        a wrap's fingers and thumb swept the bottle over, and a pinch's fingers swept a marker lying against the
+        basket's wall up and over it."""
+        loose = self.grip.open_fingers if self.came_in is None else self.came_in
         yield self.go(self.pose.but(fingers=loose, aperture=None), 0.5)
         if self.side:
             out = -self.approach_of(self.yaw, True) * 0.06
