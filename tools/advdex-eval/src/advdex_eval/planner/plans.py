@@ -278,8 +278,8 @@ def tool_use(p: Planner, info: dict, hold_back: float = 0.04) -> Rows:
     yaw += np.arctan2(sign, 0.0) - np.arctan2(*(front - rear)[1::-1])
     yield p.go(p.hand_at(p.grip_centre(), yaw), 1.0)
     for depth in np.arange(-0.03, 2 * half + 0.15, 0.03):
-        if abs(data.xpos[bar][1] - slot[1]) >= half + 0.035:
-            break
+        if abs(data.xpos[bar][1] - slot[1]) >= half + 0.035 or not p.at_grip(stick):
+            break  # out, or the stick is no longer in the hand (before, the hand followed it off the table)
         front = max(stick_ends(p, stick), key=lambda end: sign * end[1])
         aim = entrance + [0.0, sign * depth, 0.0]
         step = [aim[0] - front[0], aim[1] - front[1] if depth < 0 else sign * 0.03, 0.0]

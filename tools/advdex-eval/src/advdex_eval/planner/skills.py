@@ -327,8 +327,11 @@ class Planner:
 
     def holding(self, body: str, key: str | None = None) -> bool:
         """Whether the object hangs in the grip: near the grip centre and off what it rested on."""
-        points = self.points(body, key)
-        return bool(np.linalg.norm(points - self.grip_centre(), axis=1).min() < 0.04 and points[:, 2].min() > 0.01)
+        return self.at_grip(body, key) and bool(self.points(body, key)[:, 2].min() > 0.01)
+
+    def at_grip(self, body: str, key: str | None = None) -> bool:
+        """Whether some of the object is within 4 cm of the grip centre (held, or pushed along the table)."""
+        return bool(np.linalg.norm(self.points(body, key) - self.grip_centre(), axis=1).min() < 0.04)
 
     def place(self, body: str, xy, floor: float, over: float, key: str | None = None, drop: float = 0.015,
               tries: int = 3) -> Rows:  # fmt: skip
