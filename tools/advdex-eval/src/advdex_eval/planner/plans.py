@@ -18,7 +18,7 @@ TALL = 0.08  # m: objects taller than this are grasped near their top, from abov
 BOTTLE_GRASP = 0.07  # m over a bottle's bottom: the middle of its body, near its centre of mass
 # packing objects into a box: an object is elongated (it is worth turning to fit) when ELONGATED_RATIO times
 # longer than wide (a cube's or a ball's longest extent has no direction); the end spots keep PACK_MARGIN (m) from
-# the walls; a gap counts up to ROOM (m), and a turn must gain TURN_COST (m) of room
+# the walls; a layout's room is LEAST_GAP times its least gap plus each gap up to ROOM (m), less TURN_COST (m) a turn
 ELONGATED_RATIO, PACK_MARGIN, ROOM, TURN_COST, LEAST_GAP = 1.3, 0.01, 0.02, 0.005, 3.0
 
 
@@ -117,9 +117,9 @@ def separation(a: np.ndarray, b: np.ndarray, direction: np.ndarray) -> float:
 
 
 def pick_into(p: Planner, targets: list[str], box: dict, keys: list[str] | None = None, rounds: int = 3) -> Rows:
-    """Every target into the open box, one after another, each to its own spot along the box's length, turned as
-    ``packing`` says; the ones not in the box afterwards (dropped, knocked out) are picked again from where they
-    are, ``rounds`` times at most."""
+    """Every target into the open box, one after another, each to its own spot, turned as ``packing`` says; the
+    ones not in the box afterwards (dropped, knocked out) are picked again from where they are, ``rounds`` times
+    at most."""
     keys = keys or targets
     lies, spots = packing(p, targets, keys, box)
     for _ in range(rounds):
