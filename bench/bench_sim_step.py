@@ -37,12 +37,12 @@ CONTROL_STEPS, WARMUP = 60, 5
 PHYSICS_STEPS = 50  # 0.1 s at 500 Hz
 SIZE = 96
 TARGET_MS = 10.0
-# (offscreen multisamples, shadow map size, slices of round geoms, shadows, reflections): MuJoCo's defaults
-# (4, 4096, 28), without multisampling and with the smaller map, and the task scenes' settings (sim.render.QUALITY)
-PROJECT = (QUALITY["offsamples"], QUALITY["shadowsize"], QUALITY["numslices"])
-SETTINGS = [(4, 4096, 28, False, False), (4, 4096, 28, True, False), (4, 4096, 28, False, True)]
-SETTINGS += [(4, 4096, 28, True, True), (0, 1024, 28, False, False), (0, 1024, 28, True, False)]
-SETTINGS += [(0, 1024, 28, False, True), (*PROJECT, False, False), (*PROJECT, True, False)]
+# (offscreen multisamples, shadow map size, slices and stacks of round geoms, shadows, reflections): MuJoCo's
+# defaults (4, 4096, 28, 16), without multisampling and with the smaller map, and the task scenes' (sim.render.QUALITY)
+PROJECT = tuple(QUALITY[name] for name in ("offsamples", "shadowsize", "numslices", "numstacks"))
+SETTINGS = [(4, 4096, 28, 16, False, False), (4, 4096, 28, 16, True, False), (4, 4096, 28, 16, False, True)]
+SETTINGS += [(4, 4096, 28, 16, True, True), (0, 1024, 28, 16, False, False), (0, 1024, 28, 16, True, False)]
+SETTINGS += [(0, 1024, 28, 16, False, True), (*PROJECT, False, False), (*PROJECT, True, False)]
 SCENE = """
 <mujoco model="bench_dexh13">
   <visual><global offwidth="96" offheight="96"/></visual>
@@ -79,13 +79,13 @@ def pose(hand: HandModel, k: int) -> np.ndarray:
     return np.concatenate([[-0.07, 0.0, 0.1 - 0.02 * closure], [np.pi, 0.0, 0.0], joints])
 
 
-def renderers(model: mujoco.MjModel) -> dict[tuple[int, int, int], mujoco.Renderer]:
-    """One renderer per (multisamples, shadow map size, slices): all are fixed when the GL context is made."""
+def renderers(model: mujoco.MjModel) -> dict[tuple[int, int, int, int], mujoco.Renderer]:
+    """One renderer per (multisamples, shadow map size, slices, stacks): all are fixed when the GL context is
+    made."""
     made = {}
-    for key in {setting[:3] for setting in SETTINGS}:
+    for key in {setting[:4] for setting in SETTINGS}:
         quality = model.vis.quality
-        quality.offsamples, quality.shadowsize, quality.numslices = key
-        quality.numstacks = QUALITY["numstacks"] if key[2] == QUALITY["numslices"] else 16
+        quality.offsamples, quality.shadowsize, quality.numslices, quality.numstacks = key
         made[key] = mujoco.Renderer(model, SIZE, SIZE)
     return made
 
@@ -97,7 +97,7 @@ def main() -> None:
     except Exception as err:  # no GL context: report the physics alone
         made = {}
         print(json.dumps({"bench": "sim_step", "render": "unavailable", "gl": GL, "reason": str(err)}), flush=True)
-    settings = SETTINGS if made else [(None, None, None, False, False)]
+    settings = SETTINGS if made else [(None, None, None, None, False, False)]
     datas = [mujoco.MjData(model) for _ in settings]
     for data in datas:
         hand.set_native(data, pose(hand, 0))
@@ -119,10 +119,11 @@ def main() -> None:
                 spans = {"physics": physics - start, "render": end - physics, "step": end - start}
                 for key, value in (spans | {"cpu_step": cpu_end - cpu_start}).items():
                     times[setting][key].append(1000 * value)
-    for (samples, shadow_size, slices, shadows, reflections), measured in times.items():
+    for (samples, shadow_size, slices, stacks, shadows, reflections), measured in times.items():
         medians = {f"{key}_ms": round(statistics.median(v), 3) for key, v in measured.items()}
         record = {"bench": "sim_step", "scene": "dexh13 + table + box, 96x96", "gl": GL}
-        record |= {"rendered": bool(made), "offsamples": samples, "shadowsize": shadow_size, "numslices": slices}
+        record |= {"rendered": bool(made), "offsamples": samples, "shadowsize": shadow_size}
+        record |= {"numslices": slices, "numstacks": stacks}
         record |= {"shadows": shadows, "reflections": reflections, **medians}
         record |= {"target_ms": TARGET_MS, "meets_target": medians["step_ms"] <= TARGET_MS if made else None}
         record |= {"control_steps": CONTROL_STEPS, "cpus": os.cpu_count(), "load_avg_1min": os.getloadavg()[0]}

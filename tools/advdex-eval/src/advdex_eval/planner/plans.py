@@ -20,6 +20,7 @@ BOTTLE_GRASP = 0.07  # m over a bottle's bottom: the middle of its body, near it
 # longer than wide (a cube's or a ball's longest extent has no direction); the end spots keep PACK_MARGIN (m) from
 # the walls; a layout's room is LEAST_GAP times its least gap plus each gap up to ROOM (m), less TURN_COST (m) a turn
 ELONGATED_RATIO, PACK_MARGIN, ROOM, TURN_COST, LEAST_GAP = 1.3, 0.01, 0.02, 0.005, 3.0
+LIE_DIRECTIONS = [np.array([np.cos(a), np.sin(a)]) for a in np.radians([0, 45, 90, 135])]  # besides as it lies
 
 
 def grasp_height(p: Planner, body: str, key: str | None = None, below_top: float = 0.03) -> float | None:
@@ -56,8 +57,7 @@ def packing(p: Planner, targets: list[str], keys: list[str], box: dict) -> tuple
         outlines.append((points - points.mean(0))[::8])
         axis, length, width = footprint(p, target, key)
         axes.append(axis)
-        turns = [np.array([np.cos(a), np.sin(a)]) for a in np.radians([0, 45, 90, 135])]
-        options.append([axis, *turns] if length >= ELONGATED_RATIO * width else [None])
+        options.append([axis, *LIE_DIRECTIONS] if length >= ELONGATED_RATIO * width else [None])
     best = (-np.inf, None, None)
     for zigzag in (False, True) if len(targets) > 1 else (False,):
         for lies in itertools.product(*options):
