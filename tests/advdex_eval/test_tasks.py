@@ -31,6 +31,7 @@ from advdex_eval.tasks.base import (
     euler_quat,
     hand_bodies,
     home_native,
+    pose,
     set_pose,
 )
 from advdex_eval.tasks.press_button import JOINT
@@ -389,7 +390,26 @@ def test_tool_use_slot_is_narrower_than_any_finger():
         assert 2 * min(radii) > slot, embodiment
     fingers = [sorted(g.size)[:2] for link in hand_description("gripper").links for g in link.geoms]
     assert all(second > slot for _, second in fingers)  # no gripper part fits through in both directions
-    assert 2 * catalogue.BAR_HALF[0] < slot and 2 * catalogue.STICK.half_xy[0] < slot  # the bar and stick do
+    shaft = 2 * np.array(catalogue.STICK_SHAFT.size)
+    assert 2 * catalogue.BAR_HALF[0] < slot and max(shaft[0], shaft[2]) < slot  # the bar and the stick's shaft do
+
+
+def test_tool_use_stick_reaches_through_before_its_handle_meets_the_lead_in():
+    half, lead = catalogue.TUNNEL_HALF_LENGTH, catalogue.LEAD_IN_LENGTH
+    shaft, handle = catalogue.STICK_SHAFT, catalogue.STICK_HANDLE
+    assert 2 * shaft.size[1] > 2 * half + lead  # tip at the far end: the handle still short of the near mouth
+    assert shaft.pos[2] - shaft.size[2] == pytest.approx(handle.pos[2] - handle.size[2])  # both on the table
+    mouth = 2 * (catalogue.TUNNEL_INNER + catalogue.LEAD_IN_FLARE)
+    assert 2 * catalogue.TUNNEL_INNER < mouth < 2 * handle.size[0]
+
+
+@pytest.mark.parametrize("region", range(4))
+def test_tool_use_stick_points_to_the_middle(region):
+    model, data, _ = reset("tool_use", region)
+    mujoco.mj_forward(model, data)
+    position, quat = np.split(pose(model, data, "stick"), [3])
+    shaft = Rotation.from_quat(quat, scalar_first=True).as_matrix()[:, 1]
+    assert shaft[1] * position[1] < 0 and abs(shaft[1]) > np.cos(np.radians(21))
 
 
 def test_home_is_above_the_workspace_edge():

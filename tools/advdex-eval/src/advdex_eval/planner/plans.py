@@ -8,10 +8,12 @@ from __future__ import annotations
 import itertools
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
-from advdex_eval.planner.skills import Planner, Rows, rotation_about
-from advdex_eval.tasks.base import body_id
+from advdex_eval.planner.skills import CARRY_SPEED, OPEN_CLEARANCE, Planner, Rows, rotation_about
+from advdex_eval.tasks.base import body_id, pose
 from advdex_eval.tasks.grasp_single import in_receptacle
+from advdex_eval.tasks.objects import LEAD_IN_LENGTH, STICK_HANDLE, STICK_SHAFT
 
 UP = np.array([0.0, 0.0, 1.0])
 TALL = 0.08  # m: objects taller than this are grasped near their top, from above
@@ -20,6 +22,7 @@ BOTTLE_GRASP = 0.07  # m over a bottle's bottom: the middle of its body, near it
 # longer than wide (a cube's or a ball's longest extent has no direction); the end spots keep PACK_MARGIN (m) from
 # the walls; a layout's room is LEAST_GAP times its least gap plus each gap up to ROOM (m), less TURN_COST (m) a turn
 ELONGATED_RATIO, PACK_MARGIN, ROOM, TURN_COST, LEAST_GAP = 1.3, 0.01, 0.02, 0.005, 3.0
+LINE_UP_TRIES, LINED_UP = 4, 0.002  # tool_use: moves at most to line the tip up at the entrance, to within (m)
 LIE_DIRECTIONS = [np.array([np.cos(a), np.sin(a)]) for a in np.radians([0, 45, 90, 135])]  # besides as it lies
 
 
@@ -238,52 +241,64 @@ def pour_water(p: Planner, info: dict) -> Rows:
     yield p.hold(1.5)
 
 
-def stick_ends(p: Planner, body: str) -> tuple[np.ndarray, np.ndarray]:
-    """The two ends of a long thin object now (world), from its points' principal axis."""
-    points = p.points(body)
-    middle = points.mean(0)
-    axis = np.linalg.svd(points - middle, full_matrices=False)[2][0]
-    along = (points - middle) @ axis
-    return middle + along.min() * axis, middle + along.max() * axis
+def stick_frame(p: Planner, body: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The stick's shaft tip, the shaft's direction (unit, horizontal) and its handle's centre, world, now."""
+    position, quat = np.split(pose(p.env.model, p.env.data, body), [3])
+    rotation = Rotation.from_quat(quat, scalar_first=True).as_matrix()
+    tip = position + rotation @ (np.asarray(STICK_SHAFT.pos) + [0.0, STICK_SHAFT.size[1], 0.0])
+    direction = np.array([*rotation[:2, 1], 0.0])
+    return tip, direction / np.linalg.norm(direction), position + rotation @ np.asarray(STICK_HANDLE.pos)
 
 
-def tool_use(p: Planner, info: dict, hold_back: float = 0.04) -> Rows:
-    """Pinch the stick ``hold_back`` from its rear end, lift it, turn it along the slot, put its front end at
-    the slot's entrance at the channel's height and push it through, correcting its line, until the bar is out
-    of the far end (the end the bar is nearer to)."""
+def tool_use(p: Planner, info: dict) -> Rows:
+    """Pinch the stick's handle across its front and back faces (the grip's axis along the shaft, the thumb in
+    front), slide the stick on the table until its tip is behind the slot's entrance, turn it along the slot and
+    line the tip up with the channel (a few tries), push it through 3 cm a step, correcting its line, until the
+    bar is out of the far end (the shaft points to the middle of the table: the slot's far end from the stick)."""
     model, data = p.env.model, p.env.data
     slot, half = np.asarray(info["slot"]["pos"], float), float(info["slot"]["half_length"])
     stick, bar = info["target"], body_id(model, info["goal_object"])
-    sign = 1.0 if data.xpos[bar][1] >= slot[1] else -1.0  # the bar leaves at the end sign * y
-    ends = stick_ends(p, stick)
-    rear, front = sorted(ends, key=lambda end: sign * end[1])
-    along = (front - rear) / np.linalg.norm(front - rear)
-    grasp = rear + along * hold_back
-    yaw = min((np.arctan2(along[1], along[0]) + s * np.pi / 2 for s in (1, -1)), key=p.comfort)
-    # 1.2 cm over the table, or higher where the fingers reach further past the grip's centre (the gripper's pads,
-    # 1.7 cm: pressed into the table, their friction held its jaw open, 0/8 under elliptic cones)
-    height = float(p.points(stick)[:, 2].min()) + max(0.012, p.grip.depth_at(0.0) + 0.001)
-    opened = min(0.05, p.grip.max_aperture)
-    yield p.go(p.hand_at([*grasp[:2], height + 0.07] + p.jitter(), yaw, opened))
-    yield p.go(p.hand_at([*grasp[:2], height], yaw, opened), 0.8)
-    yield p.go(p.hand_at([*grasp[:2], height], yaw, 0.0), 0.6)
+    tip, direction, handle = stick_frame(p, stick)
+    sign = 1.0 if direction[1] >= 0 else -1.0  # the bar leaves at the end sign * y
+    yaw = np.arctan2(direction[1], direction[0]) + np.pi  # the grip's axis from the thumb in front to the fingers
+    thickness = 2 * STICK_HANDLE.size[1]
+    closed = thickness - p.grip.squeeze  # 0.5 and 1.5 times: human hand 12 and 4/20, DexH13 10 and 5/20
+    opened = min(thickness + OPEN_CLEARANCE, p.grip.max_aperture)
+    # the handle's middle, or higher where the fingers reach further past the grip's centre: clear of the table
+    depth = max(p.grip.depth_at(opened), p.grip.depth_at(closed))
+    height = max(float(handle[2]), float(p.points(stick)[:, 2].min()) + depth + 0.002)
+    # the wrist where the tips' midpoint is on the handle's middle at an aperture of its thickness, from above it
+    # on, then close with the wrist still (the DexH13's fingers close, its thumb stays: placed for the squeeze's
+    # aperture, the closing grip pushed the stick 2.5 cm and turned it 20 degrees; placed for the tips' surfaces
+    # to come clear of it, its fingers pushed it onto the thumb and turned it 30: DexH13 0/20)
+    at = p.hand_at([*handle[:2], height], yaw, thickness)
+    opened = p.grip.posture(opened)
+    yield p.go(at.but(position=at.position + [0, 0, 0.07] + p.jitter(), fingers=opened))
+    yield p.go(at.but(fingers=opened), 0.8)
+    yield p.go(at.but(fingers=p.grip.posture(closed)), 0.6)
     yield p.hold(0.3)
-    # slide it on the table beyond the slot's entrance, turn it along sign * y there,
-    # bring it onto the slot's line, then push it in, low, correcting its line from the front end
-    entrance = np.array([slot[0], slot[1] - sign * (half + 0.015), 0.0])
-    rear, front = sorted(stick_ends(p, stick), key=lambda end: sign * end[1])
-    back = min(0.0, entrance[1] * sign - 0.03 - front[1] * sign) * sign
+    # slide it back until its tip is 1.5 cm behind the lead-in's mouth (no further: the handle reaches 20 cm
+    # behind the tip, the table's edge 36 cm from its middle), line it up with the channel there, push it in
+    entrance = np.array([slot[0], slot[1] - sign * (half + LEAD_IN_LENGTH), 0.0])  # the lead-in's mouth
+    tip, direction, _ = stick_frame(p, stick)
+    back = min(0.0, entrance[1] * sign - 0.015 - tip[1] * sign) * sign
     yield p.go(p.pose.but(position=p.pose.position + [0, back, 0]))
-    rear, front = sorted(stick_ends(p, stick), key=lambda end: sign * end[1])
-    yaw += np.arctan2(sign, 0.0) - np.arctan2(*(front - rear)[1::-1])
-    yield p.go(p.hand_at(p.grip_centre(), yaw), 1.0)
-    for depth in np.arange(-0.03, 2 * half + 0.15, 0.03):
+    for depth in (*[-0.01] * LINE_UP_TRIES, *np.arange(0.0, 2 * half + 0.15, 0.03)):
         if abs(data.xpos[bar][1] - slot[1]) >= half + 0.035 or not p.at_grip(stick):
             break  # out, or the stick is no longer in the hand (before, the hand followed it off the table)
-        front = max(stick_ends(p, stick), key=lambda end: sign * end[1])
+        # turn the hand about the grip by as much as the shaft is off the slot's line (it turns in the grip), then
+        # move it so that the tip, turned with it, is on the line: at the entrance, then 3 cm further each step
+        tip, direction, _ = stick_frame(p, stick)
+        turn = (np.arctan2(sign, 0.0) - np.arctan2(direction[1], direction[0]) + np.pi) % (2 * np.pi) - np.pi
+        yaw += turn
+        centre = p.grip_centre()
+        tip = centre + rotation_about(UP, turn) @ (tip - centre)
         aim = entrance + [0.0, sign * depth, 0.0]
-        step = [aim[0] - front[0], aim[1] - front[1] if depth < 0 else sign * 0.03, 0.0]
-        yield p.go(p.hand_at(p.grip_centre() + step, yaw), 0.9 if depth < 0 else 0.3)
+        step = np.array([aim[0] - tip[0], aim[1] - tip[1] if depth < 0 else sign * 0.03, 0.0])
+        if depth < 0 and np.linalg.norm(step) < LINED_UP and abs(turn) < np.radians(2):
+            continue  # lined up at the entrance
+        seconds = max(0.9, np.linalg.norm(step) / CARRY_SPEED, abs(turn)) if depth < 0 else max(0.3, abs(turn))
+        yield p.go(p.hand_at(centre + step, yaw), seconds)
     yield p.hold(0.5)
 
 

@@ -256,8 +256,21 @@ HOUSING = Thing(
 CAP = Thing("cap", "red button", (Part("cylinder", (0.015, 0.006)),), 0.01, _rgba(0.85, 0.1, 0.1))
 CAP_Z = 0.03 + BUTTON_TRAVEL + 0.001 + 0.006  # cap centre above the housing's bottom when up
 
-# 14 cm long, so that the 22 cm stick reaches through it; 1.4 cm wide and high, narrower than any finger
+# 14 cm long, so that the stick's 17 cm shaft reaches through it; 1.4 cm wide and high, narrower than any finger;
+# at either end a lead-in, walls flaring to 3.8 cm over 2 cm (a chamfered entrance), that guides a tip within
+# 1.2 cm of the channel's line into it
 TUNNEL_HALF_LENGTH, TUNNEL_INNER = 0.07, 0.007
+LEAD_IN_LENGTH, LEAD_IN_FLARE = 0.02, 0.012
+
+
+def _lead_in(side: float, end: float) -> Part:
+    """One wall of a lead-in: from the channel's wall at its ``end`` (+-1) out on ``side`` (+-1)."""
+    angle = np.arctan2(LEAD_IN_FLARE, LEAD_IN_LENGTH)
+    half = np.hypot(LEAD_IN_FLARE, LEAD_IN_LENGTH) / 2
+    centre = (side * (TUNNEL_INNER + LEAD_IN_FLARE / 2 + 0.0025), end * (TUNNEL_HALF_LENGTH + LEAD_IN_LENGTH / 2))
+    return Part("box", (0.0025, half, TUNNEL_INNER), (*centre, TUNNEL_INNER), euler_quat(rz=-side * end * angle))
+
+
 TUNNEL = Thing(
     "slot",
     "slot",
@@ -265,12 +278,20 @@ TUNNEL = Thing(
         Part("box", (0.005, TUNNEL_HALF_LENGTH, TUNNEL_INNER), (TUNNEL_INNER + 0.005, 0.0, TUNNEL_INNER)),
         Part("box", (0.005, TUNNEL_HALF_LENGTH, TUNNEL_INNER), (-TUNNEL_INNER - 0.005, 0.0, TUNNEL_INNER)),
         Part("box", (TUNNEL_INNER + 0.01, TUNNEL_HALF_LENGTH, 0.005), (0.0, 0.0, 2 * TUNNEL_INNER + 0.005)),
+        *(_lead_in(side, end) for side in (1, -1) for end in (1, -1)),
     ),
     rgba=_rgba(0.5, 0.5, 0.55),
 )
 BAR_HALF = (0.005, 0.03, 0.005)
 BAR = Thing("bar", "metal bar", (Part("box", BAR_HALF),), 0.05, _rgba(0.75, 0.7, 0.3))  # steel
-STICK = Thing("stick", "stick", (Part("box", (0.005, 0.11, 0.005)),), 0.05, _rgba(0.6, 0.45, 0.25))
+# The stick: a 1 cm square shaft 17 cm long, along the stick's +y, from one end of a crossbar handle (10 cm across,
+# 2.5 cm thick, 3 cm high), both lying on the table: an L. A hand pinches the handle's front and back faces, its
+# thumb in front beside the shaft, its fingertips clear of the table; the 1 cm shaft alone, lying flat, was lower
+# than any fingertip reaches (it rolled in the pinch). The origin is the middle of the footprint, at the shaft's
+# axis height.
+STICK_SHAFT = Part("box", (0.005, 0.085, 0.005), (0.045, 0.0125, 0.0))
+STICK_HANDLE = Part("box", (0.05, 0.0125, 0.015), (0.0, -0.085, 0.01), rgba=_rgba(0.25, 0.25, 0.28))
+STICK = Thing("stick", "stick", (STICK_SHAFT, STICK_HANDLE), 0.08, _rgba(0.6, 0.45, 0.25))
 
 CATALOGUE = {
     t.key: t

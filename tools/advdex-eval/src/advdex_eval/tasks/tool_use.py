@@ -1,6 +1,6 @@
 """tool_use: a metal bar lies in the middle of a slot, a covered channel 1.4 cm wide and high and 14 cm long,
-narrower than any finger of the three hands; push it out with the 1 cm stick (the paper's Table 3, "Tool Use";
-human-only in training). Success: the bar entirely outside the slot, at either end."""
+narrower than any finger of the three hands; push it out with the stick's 1 cm shaft (the paper's Table 3, "Tool
+Use"; human-only in training). Success: the bar entirely outside the slot, at either end."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from advdex_eval.tasks.base import WORKSPACE, body_id, region_bounds, set_pose, 
 from advdex_eval.tasks.objects import BAR, BAR_HALF, STICK, TUNNEL, TUNNEL_HALF_LENGTH
 from advdex_eval.tasks.task import Task
 
-STICK_YAW = np.radians(20)  # the stick lies along y within this
+STICK_YAW = np.radians(20)  # the stick lies along y within this, its shaft toward the middle (y = 0)
 
 
 class ToolUse(Task):
@@ -24,14 +24,14 @@ class ToolUse(Task):
 
     def place(self, model, data, rng, layout, region, meta):
         """The slot along y across the other depth (x) band, its centre near y = 0; the bar in its middle; the
-        stick in ``region``, lying along y within 20 degrees."""
+        stick in ``region``, lying along y within 20 degrees, its shaft pointing to the middle of the table."""
         lo, hi = WORKSPACE
         band = lo[0] + (hi[0] - lo[0]) * (0.75 - 0.5 * (region // 2))
         slot = layout.sample(np.array([band - 0.01, -0.02]), np.array([band + 0.01, 0.02]), TUNNEL.half_xy)
         set_pose(model, data, TUNNEL.key, [*slot, 0.0])
         bar = [slot[0], slot[1] + rng.uniform(-0.02, 0.02), BAR.rest_z]
         set_pose(model, data, BAR.key, bar)
-        yaw = rng.uniform(-STICK_YAW, STICK_YAW)
+        yaw = rng.uniform(-STICK_YAW, STICK_YAW) + np.pi * (region % 2)  # the shaft (+y) from the left side: -y
         half = np.abs([[np.cos(yaw), np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]]) @ STICK.half_xy
         stick = layout.sample(*region_bounds(region), half)
         set_pose(model, data, STICK.key, [*stick, STICK.rest_z], yaw_quat(yaw))
