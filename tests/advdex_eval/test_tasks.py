@@ -33,6 +33,7 @@ from advdex_eval.tasks.base import (
     home_native,
     pose,
     set_pose,
+    support,
 )
 from advdex_eval.tasks.press_button import JOINT
 from advdex_eval.tasks.stack_bottle import REST_S
@@ -401,6 +402,17 @@ def test_tool_use_stick_reaches_through_before_its_handle_meets_the_lead_in():
     assert shaft.pos[2] - shaft.size[2] == pytest.approx(handle.pos[2] - handle.size[2])  # both on the table
     mouth = 2 * (catalogue.TUNNEL_INNER + catalogue.LEAD_IN_FLARE)
     assert 2 * catalogue.TUNNEL_INNER < mouth < 2 * handle.size[0]
+
+
+def test_support_is_the_weight_at_rest_and_nothing_in_the_air():
+    model, data, _ = reset("tool_use")
+    for _ in range(300):
+        mujoco.mj_step(model, data)
+    weight = model.body_subtreemass[body_id(model, "stick")] * -model.opt.gravity[2]
+    assert support(model, data, "stick") == pytest.approx(weight, rel=0.05)
+    set_pose(model, data, "stick", [0.1, 0.0, 0.3])
+    mujoco.mj_forward(model, data)
+    assert support(model, data, "stick") == 0.0
 
 
 @pytest.mark.parametrize("region", range(4))

@@ -11,7 +11,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from advdex_eval.planner.skills import CARRY_SPEED, OPEN_CLEARANCE, Planner, Rows, rotation_about
-from advdex_eval.tasks.base import body_id, pose
+from advdex_eval.tasks.base import body_id, pose, support
 from advdex_eval.tasks.grasp_single import in_receptacle
 from advdex_eval.tasks.objects import LEAD_IN_LENGTH, STICK_HANDLE, STICK_SHAFT
 
@@ -22,7 +22,9 @@ BOTTLE_GRASP = 0.07  # m over a bottle's bottom: the middle of its body, near it
 # longer than wide (a cube's or a ball's longest extent has no direction); the end spots keep PACK_MARGIN (m) from
 # the walls; a layout's room is LEAST_GAP times its least gap plus each gap up to ROOM (m), less TURN_COST (m) a turn
 ELONGATED_RATIO, PACK_MARGIN, ROOM, TURN_COST, LEAST_GAP = 1.3, 0.01, 0.02, 0.005, 3.0
-LINE_UP_TRIES, LINED_UP = 4, 0.002  # tool_use: moves at most to line the tip up at the entrance, to within (m)
+# tool_use: moves at most to line the tip up at the entrance, to within (m); how high the stick is carried (m)
+# when the grip presses it onto the table with over PRESSED times its weight
+LINE_UP_TRIES, LINED_UP, STICK_LIFT, PRESSED = 4, 0.002, 0.015, 15.0
 LIE_DIRECTIONS = [np.array([np.cos(a), np.sin(a)]) for a in np.radians([0, 45, 90, 135])]  # besides as it lies
 
 
@@ -277,6 +279,14 @@ def tool_use(p: Planner, info: dict) -> Rows:
     yield p.go(at.but(fingers=opened), 0.8)
     yield p.go(at.but(fingers=p.grip.posture(closed)), 0.6)
     yield p.hold(0.3)
+    # carry it clear of the table where the grip presses it onto the table (the table bears over PRESSED times
+    # its weight: the DexH13's thumb on the handle's top, 19-25 N; slid, the small moves lining it up bent the
+    # fingers without moving it, 13/20; carried 1.2-2 cm up, 20/20); else slide it (the human hand's pinch, 7 N:
+    # carried 0.8 and 1.5 cm up, the shaft's end dropped 5 degrees, 15 and 3/20)
+    weight = float(model.body_subtreemass[body_id(model, stick)]) * -float(model.opt.gravity[2])
+    lift = STICK_LIFT if support(model, data, stick) > PRESSED * weight else 0.0
+    if lift:
+        yield p.go(p.pose.but(position=p.pose.position + [0, 0, lift]), 0.4)
     # slide it back until its tip is 1.5 cm behind the lead-in's mouth (no further: the handle reaches 20 cm
     # behind the tip, the table's edge 36 cm from its middle), line it up with the channel there, push it in
     entrance = np.array([slot[0], slot[1] - sign * (half + LEAD_IN_LENGTH), 0.0])  # the lead-in's mouth
@@ -295,6 +305,8 @@ def tool_use(p: Planner, info: dict) -> Rows:
         tip = centre + rotation_about(UP, turn) @ (tip - centre)
         aim = entrance + [0.0, sign * depth, 0.0]
         step = np.array([aim[0] - tip[0], aim[1] - tip[1] if depth < 0 else sign * 0.03, 0.0])
+        if depth == 0:  # into the lead-in and down onto the table as it goes (lowered first, then pushed: 2/20)
+            step[2] = -lift
         if depth < 0 and np.linalg.norm(step) < LINED_UP and abs(turn) < np.radians(2):
             continue  # lined up at the entrance
         seconds = max(0.9, np.linalg.norm(step) / CARRY_SPEED, abs(turn)) if depth < 0 else max(0.3, abs(turn))

@@ -430,6 +430,19 @@ def touching(model: mujoco.MjModel, data: mujoco.MjData, name: str, others: np.n
     return bool(np.any((bodies[0] == index) & others[bodies[1]]) or np.any((bodies[1] == index) & others[bodies[0]]))
 
 
+def support(model: mujoco.MjModel, data: mujoco.MjData, name: str) -> float:
+    """The normal force (N) the world's static geoms (the table, fixtures on the world body) exert on body
+    ``name``, summed over the active contacts between them."""
+    index, total, wrench = body_id(model, name), 0.0, np.zeros(6)
+    for i in range(data.ncon):
+        contact = data.contact[i]
+        bodies = {int(model.geom_bodyid[contact.geom1]), int(model.geom_bodyid[contact.geom2])}
+        if bodies == {index, 0} and contact.efc_address >= 0:
+            mujoco.mj_contactForce(model, data, i, wrench)
+            total += wrench[0]
+    return total
+
+
 def held(model: mujoco.MjModel, data: mujoco.MjData, name: str) -> bool:
     """Whether the hand touches body ``name``."""
     return touching(model, data, name, hand_bodies(model))
