@@ -290,7 +290,7 @@ def tool_use(p: Planner, info: dict) -> Rows:
     # slide it back until its tip is 1.5 cm behind the lead-in's mouth (no further: the handle reaches 20 cm
     # behind the tip, the table's edge 36 cm from its middle), line it up with the channel there, push it in
     entrance = np.array([slot[0], slot[1] - sign * (half + LEAD_IN_LENGTH), 0.0])  # the lead-in's mouth
-    tip, direction, _ = stick_frame(p, stick)
+    tip, _, _ = stick_frame(p, stick)
     back = min(0.0, entrance[1] * sign - 0.015 - tip[1] * sign) * sign
     yield p.go(p.pose.but(position=p.pose.position + [0, back, 0]))
     for depth in (*[-0.01] * LINE_UP_TRIES, *np.arange(0.0, 2 * half + 0.15, 0.03)):

@@ -46,7 +46,8 @@ WRAP_SQUEEZE = 0.0125
 OPEN_CLEARANCE = 0.035  # m a pinch opens wider than the object it comes down on
 FINGER_ROOM = 0.012  # m from the line of a pinch's opened tips to anything beside the object (a finger's radius)
 DRIFT = 0.003  # m: a pinch's wrist moves to where its tips' midpoint touches the object only when further off
-# (the DexH13's: 3.4-16 mm for objects 8-2 cm wide; the human hand's 0.2-2.9 mm, the gripper's 0)
+# (the DexH13's: 3.1-20 mm for objects under 6.5 cm wide, 0.8-2.9 mm for 6.5-7.5 cm, 3.6 mm over 7.5; the
+# human hand's 3.0-3.9 mm under 1.75 cm, 0-2.9 mm over; the gripper's 0)
 FLOOR_CLEARANCE = 0.005  # m the hand's lowest point keeps above the bottom of an object it wraps
 # the share of its pinch closing that the thumb makes in a side pinch (no wrap: the DexH13's bottles). Closed all
 # the way, the thumb, high on the bottle against the index only, and the fingers stacked below it made a couple
@@ -285,9 +286,9 @@ class Planner:
             if closed is None and not side and self.wrapped is None:
                 # from above: the wrist to where the tips' midpoint is on the centre as they touch the object (an
                 # aperture of its width), then the grip closes with the wrist still. The DexH13's fingers close and
-                # its thumb stays (its midpoint drifts 2.5 cm): the wrist moving to the squeeze's place as the grip
-                # closed pushed the cup with the thumb, which then held it tilted (pour_water 16 -> 20/20)
-                # (a hand whose midpoint drifts less than DRIFT is there already: the human hand, the gripper)
+                # its thumb stays (its midpoint drifts 2 cm over its apertures): the wrist moving to the squeeze's
+                # place as the grip closed (about 1 cm on the 7 cm cup) left the cup tilted in the grip
+                # (pour_water 16 -> 19/20). Where that place is under DRIFT off, the hand is there already.
                 touch, lowered = self.held_at(centre, width), self.held_at(centre, fingers=opened)
                 if np.linalg.norm(touch.position - lowered.position) > DRIFT:
                     yield self.go(touch.but(fingers=opened), 0.3)
