@@ -17,8 +17,8 @@ from advdex_common.embodiments import get_embodiment, mano, mapped
 from advdex_common.errors import InputError
 from advdex_eval.env import TaskEnv
 from advdex_eval.planner import ScriptedPolicy, plans
-from advdex_eval.planner.grip import _Posable, _solver_sources, grip, solve_grip
-from advdex_eval.planner.skills import Planner, round_outline
+from advdex_eval.planner.grip import _Posable, _reach, _solver_sources, _spheres, grip, solve_grip
+from advdex_eval.planner.skills import HAND_ROOM, OPEN_CLEARANCE, Planner, round_outline
 from advdex_eval.planner.wrap import _polar, _Surface, wrap
 from advdex_eval.runner.execute import run_trial
 from advdex_eval.runner.plan import Trial
@@ -232,15 +232,65 @@ def test_packing_turns_a_doll_that_does_not_fit_as_it_lies_and_leaves_a_block():
 
 
 @pytest.mark.parametrize("embodiment", EMBODIMENTS)
-def test_a_pinch_beside_a_wall_comes_down_with_its_fingers_clear_of_it(embodiment):
+def test_the_spheres_cover_each_collision_geom_within_a_few_millimetres(embodiment):
+    # points drawn inside each geom lie in its spheres; along any direction they reach at most 5 mm past it (a
+    # cylinder's stand out past its flat ends: only the cover is checked)
+    g, hand, rng = grip(embodiment), _Posable(embodiment), np.random.default_rng(0)
+    model, data = hand.model, hand.data
+    for k in (0, len(g.apertures) - 1):
+        hand.tips(g.fingers[k])
+        assert np.array_equal(_spheres(hand, model.geom_bodyid != hand.hand.root), g.spheres[k])
+        for geom in np.where((model.geom_contype | model.geom_conaffinity).astype(bool))[0]:
+            one = np.arange(model.ngeom) == geom
+            spheres, size, kind = _spheres(hand, one), model.geom_size[geom], model.geom_type[geom]
+            if kind == mujoco.mjtGeom.mjGEOM_BOX:
+                local = rng.uniform(-size, size, (300, 3))
+            else:  # a ball of the geom's radius round a point of its axis
+                ball = rng.normal(size=(300, 3))
+                ball *= size[0] * rng.uniform(0, 1, (300, 1)) ** (1 / 3) / np.linalg.norm(ball, axis=1, keepdims=True)
+                axis = size[1] if kind != mujoco.mjtGeom.mjGEOM_SPHERE else 0.0
+                local = ball + np.outer(rng.uniform(-axis, axis, 300), [0, 0, 1])
+                if kind == mujoco.mjtGeom.mjGEOM_CYLINDER:
+                    local[:, 2] = np.clip(local[:, 2], -axis, axis)
+            inside = local @ data.geom_xmat[geom].reshape(3, 3).T + data.geom_xpos[geom]
+            gaps = np.linalg.norm(inside[:, None] - spheres[None, :, :3], axis=2) - spheres[None, :, 3]
+            assert gaps.min(axis=1).max() <= 1e-12, model.geom(geom).name
+            if kind != mujoco.mjtGeom.mjGEOM_CYLINDER:
+                for direction in rng.normal(size=(20, 3)):
+                    direction /= np.linalg.norm(direction)
+                    loose = (spheres[:, :3] @ direction + spheres[:, 3]).max() - _reach(hand, direction, one)
+                    assert -1e-12 <= loose < 0.005, model.geom(geom).name
+
+
+@pytest.mark.parametrize("embodiment", EMBODIMENTS)
+def test_a_pinch_beside_a_wall_comes_down_least_far_into_it(embodiment):
+    # MuJoCo's collision of the opened hand, lowered onto the ball in steps, with the basket is the judge
     env = TaskEnv("grasp_multi", embodiment, render=False)
     env.reset(protocol("grasp_multi", 0)[8])  # the ball 1.1 cm from the basket's wall
+    model, data, emb = env.model, env.data, get_embodiment(embodiment)
     planner = Planner(env, grip(embodiment), np.random.default_rng(0))
     points, around = planner.points("yellow_ball"), planner.around("yellow_ball")
-    clear = [planner.clear(points.mean(0), yaw, 0.07, around) for yaw in np.radians(np.arange(0, 360, 15))]
-    assert 0 < sum(clear) < len(clear)  # the wall blocks some yaws, not all
     centre, yaw, width = planner.grasp_of(points, around=around)
-    assert planner.clear(centre, yaw, width, around)
+    yaws = np.radians(np.arange(0, 360, 15))
+    depths = [planner.intrusion(centre, other, width, around) for other in yaws]
+    assert planner.intrusion(centre, yaw, width, around) <= min(depths) + 1e-3
+    assert max(depths) > HAND_ROOM + 0.004  # the wall is in the way at some yaws
+
+    def strikes(yaw: float) -> bool:
+        basket, hand = model.body("basket").id, hand_bodies(model)
+        opened = planner.grip.posture(min(width + OPEN_CLEARANCE, planner.grip.max_aperture))
+        for height in np.arange(0.0, 0.1, 0.005):
+            row = planner.hand_at(centre + [0, 0, height], yaw, fingers=opened).row()
+            native, _ = emb.hand_from_jaas(np.where(emb.hand_mask("right"), row, 0.0), "right")
+            env.hand.set_native(data, native)
+            mujoco.mj_forward(model, data)
+            bodies = model.geom_bodyid[np.stack([data.contact.geom1[: data.ncon], data.contact.geom2[: data.ncon]])]
+            if np.any((bodies == basket).any(axis=0) & hand[bodies].any(axis=0)):
+                return True
+        return False
+
+    assert not strikes(yaw)
+    assert strikes(yaws[int(np.argmax(depths))])
 
 
 def scripted_trial(task: str, embodiment: str, number: int = 0) -> dict:

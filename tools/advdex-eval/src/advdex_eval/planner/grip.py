@@ -32,6 +32,7 @@ OPPOSITION = {
 THUMB = slice(jaas.joint_index("thumb.cmc") * 3, (jaas.joint_index("thumb.ip") + 1) * 3)  # its 9 finger slots
 PALM_NORMAL = np.array([0.0, -1.0, 0.0])  # canonical wrist frame: the palm faces -Y (every embodiment's JAAS)
 APERTURES = np.linspace(0.0, 0.10, 11)  # metres between the two sides' tips, the grips solved for
+SPHERE_CELL = 0.005  # m: the half-width of a box's cells in its cover of spheres at most (it stands 0.73x out)
 WIDEST = 0.085  # m: the free solve's aperture (the widest objects are 8 cm); the others keep its centre and axis
 
 
@@ -61,7 +62,9 @@ class Grip:
     squeeze: float = 0.04  # m the grip closes past an object's width: more for softer finger servos
     midpoints: np.ndarray | None = None  # (A, 3) the tips' midpoint at each aperture (drifts from centre)
     depths: np.ndarray | None = None  # (A,) m the hand's collision geoms reach past the midpoint along the approach
-    spread: float = 0.0  # m the finger side's tips reach either way across the axis and approach (widest grip)
+    # (A, S, 4) spheres (centre, radius) covering the digits' collision geoms at each aperture (not the palm's: a
+    # grasp keeps the palm over the object's top, and it grazes a rim at that height where a finger snags on it)
+    spheres: np.ndarray | None = None
 
     def posture(self, aperture: float) -> np.ndarray:
         """The 45 finger slots opening the grip ``aperture`` metres (interpolated; clamped at the widest; below the
@@ -79,6 +82,14 @@ class Grip:
         """How far past the tips' midpoint, along the approach, the hand reaches at ``aperture`` (clamped to the
         solved range): a grip centre this high over a table keeps the fingers off it."""
         return float(np.interp(aperture, self.apertures, self.depths))
+
+    def spheres_at(self, aperture: float) -> np.ndarray:
+        """(S, 4) spheres (centre in the canonical wrist frame, radius) covering the digits' collision geoms in the
+        posture opening ``aperture`` (interpolated between the solved ones, clamped to their range)."""
+        k = int(np.clip(np.searchsorted(self.apertures, aperture), 1, len(self.apertures) - 1))
+        low, high = self.apertures[k - 1], self.apertures[k]
+        share = float(np.clip((aperture - low) / (high - low), 0.0, 1.0))
+        return (1 - share) * self.spheres[k - 1] + share * self.spheres[k]
 
     def thumb_opposed(self) -> np.ndarray:
         """The open hand with the thumb opposed as in the widest grip: a power grasp from above comes down
@@ -187,6 +198,33 @@ def _reach(hand: _Posable, direction: np.ndarray, geoms: np.ndarray | bool = Tru
     return depth
 
 
+def _spheres(hand: _Posable, geoms: np.ndarray | bool = True) -> np.ndarray:
+    """(S, 4) spheres (centre, radius) covering the collision geoms (of those flagged in ``geoms``) in the posture
+    the hand was last put in, from the canonical wrist: a capsule or cylinder as spheres along its axis at most
+    half its radius apart, reaching its surface between them (a cylinder's stand out past its flat ends by its
+    radius); a box as a grid of cells, each in the sphere through its corners; a sphere as itself; anything else
+    as its bounding sphere."""
+    model, data = hand.model, hand.data
+    found = []
+    for g in np.where(geoms & (model.geom_contype | model.geom_conaffinity).astype(bool))[0]:
+        size, kind = model.geom_size[g], mujoco.mjtGeom(model.geom_type[g])
+        if kind in (mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_CYLINDER):
+            n = int(np.ceil(4 * size[1] / size[0])) + 1
+            local = np.outer(np.linspace(-size[1], size[1], n), [0.0, 0.0, 1.0])
+            radius = np.full(n, np.hypot(size[0], size[1] / max(n - 1, 1)))
+        elif kind == mujoco.mjtGeom.mjGEOM_BOX:  # cells at most SPHERE_CELL, and the box's thinnest half, across
+            counts = np.ceil(size / min(SPHERE_CELL, size.min())).astype(int)
+            cell = size / counts
+            grids = [(np.arange(n) + 0.5) * 2 * c - h for n, c, h in zip(counts, cell, size, strict=True)]
+            local = np.stack(np.meshgrid(*grids, indexing="ij"), axis=-1).reshape(-1, 3)
+            radius = np.full(len(local), np.linalg.norm(cell))
+        else:
+            local = np.zeros((1, 3))
+            radius = np.array([size[0] if kind == mujoco.mjtGeom.mjGEOM_SPHERE else model.geom_rbound[g]])
+        found.append(np.column_stack([local @ data.geom_xmat[g].reshape(3, 3).T + data.geom_xpos[g], radius]))
+    return np.concatenate(found)
+
+
 def squeeze(model: mujoco.MjModel) -> float:
     """How far past contact a grip closes: inversely to the finger servos' mean stiffness (kp), within
     [0.04, 0.07] m (measured with the DexH13, kp 3: 16/20 held at 0.04 against 10/20 at 0.07; the human hand,
@@ -279,16 +317,16 @@ def solve_grip(embodiment: str) -> Grip:
     centre, axis = (t + f) / 2, (f - t) / np.linalg.norm(f - t)
     approach = centre - axis * (centre @ axis)
     approach /= np.linalg.norm(approach)
-    spread = float(np.ptp(hand.data.site_xpos[hand.sides[1]] @ np.cross(approach, axis))) / 2
-    postures, reached, midpoints, depths, v = [], [], [], [], widest
+    postures, reached, midpoints, depths, spheres, v = [], [], [], [], [], widest
     for width in APERTURES[::-1]:
         v = solve(width, v, (centre, axis), depth).x
         t, f = hand.tips(matrix @ v)
         postures.append(matrix @ v)
         midpoints.append((t + f) / 2)
         depths.append(_reach(hand, approach) - midpoints[-1] @ approach)
+        spheres.append(_spheres(hand, hand.model.geom_bodyid != hand.hand.root))
         reached.append(round(float(np.linalg.norm(f - t)), 6))  # float32 joints: 0.08 is 0.0799999982
     reach = float(centre @ approach) - _palm_depth(hand, approach)
-    solved = [np.array(values[::-1]) for values in (reached, postures, midpoints, depths)]
+    solved = [np.array(values[::-1]) for values in (reached, postures, midpoints, depths, spheres)]
     return Grip(embodiment, solved[0], solved[1], centre, axis, approach, np.zeros(45), reach, squeeze(hand.model),
-                solved[2], solved[3], spread)  # fmt: skip
+                *solved[2:])  # fmt: skip

@@ -44,7 +44,7 @@ WRAP_OPEN = 0.02  # m: a wrap comes in (and lets go) shaped for a cylinder this 
 # m a wrap closes past the object's radius (the human hand's bottles: 0.01-0.015 held 40/40, 0.02 30/40)
 WRAP_SQUEEZE = 0.0125
 OPEN_CLEARANCE = 0.035  # m a pinch opens wider than the object it comes down on
-FINGER_ROOM = 0.012  # m from the line of a pinch's opened tips to anything beside the object (a finger's radius)
+HAND_ROOM = 0.005  # m a pinch's opened hand keeps from anything beside the object as it comes down onto it
 DRIFT = 0.003  # m: a pinch's wrist moves to where its tips' midpoint touches the object only when further off
 # (the DexH13's: 3.1-20 mm for objects under 6.5 cm wide, 0.8-2.9 mm for 6.5-7.5 cm, 3.6 mm over 7.5; the
 # human hand's 3.0-3.9 mm under 1.75 cm, 0-2.9 mm over; the gripper's 0)
@@ -142,7 +142,7 @@ class Planner:
         centre is at the middle of the object's height (at least 1.2 cm up, at most 3 cm under its top, the palm
         at least ``palm_gap`` over the top) or at ``height``; the yaw makes the object narrowest across the
         pinch, then the forearm most natural (for a grasp from above, or from the side with ``side``), among the
-        yaws at which the opened fingers come down clear of the points ``around`` it (``clear``), if any are."""
+        yaws at which the opened fingers come down clear of the points ``around`` it (``intrusion``, ``_pinch``)."""
         bottom, top = points[:, 2].min(), points[:, 2].max()
         if height is None:
             z = np.clip(bottom + LOW * (top - bottom), bottom + 0.012, max(top - 0.03, bottom + 0.012))
@@ -172,9 +172,12 @@ class Planner:
 
     def _pinch(self, band: np.ndarray, z: float, yaws, side: bool,
                around: np.ndarray | None = None) -> tuple[np.ndarray, float, float] | None:  # fmt: skip
-        """The best pinch of one horizontal band of points at height z over ``yaws``, or None if none fits."""
+        """The best pinch of one horizontal band of points at height z over ``yaws``, or None if none fits: the
+        narrowest across, then the most natural, of those that come down clear of ``around``; if none does, the
+        one that comes least far into the room kept round the hand, unless every one strikes something (then
+        the depth of a strike does not say which is harmless: the best as if nothing were around)."""
         centre = np.array([*band[:, :2].mean(axis=0), z])
-        best = None
+        found = []
         for yaw in yaws:
             u = np.array([np.cos(yaw), np.sin(yaw)])
             across = band[:, :2] @ u
@@ -183,25 +186,36 @@ class Planner:
                 continue
             middle = centre.copy()  # the middle of the extent across the pinch, the mean along the other way
             middle[:2] += ((across.max() + across.min()) / 2 - centre[:2] @ u) * u
-            cost = width + 0.03 * self.comfort(yaw, side)
-            if around is not None and not side and not self.clear(middle, yaw, width, around):
-                cost += 1.0  # only if every yaw is blocked
-            if best is None or cost < best[0]:
-                best = (cost, middle, float(yaw), width)
-        return None if best is None else best[1:]
+            found.append((width + 0.03 * self.comfort(yaw, side), middle, float(yaw), width))
+        found.sort(key=lambda pinch: pinch[0])
+        if not found or around is None or side:
+            return found[0][1:] if found else None
+        least = (HAND_ROOM, found[0])
+        for pinch in found:
+            depth = self.intrusion(*pinch[1:], around)
+            if depth == 0.0:
+                return pinch[1:]
+            least = min(least, (depth, pinch), key=lambda kept: kept[0])
+        return least[1][1:]
 
-    def clear(self, centre: np.ndarray, yaw: float, width: float, around: np.ndarray) -> bool:
-        """Whether a pinch from above at ``centre`` and ``yaw`` of an object ``width`` wide comes down with its
-        opened fingers FINGER_ROOM clear of the points ``around`` (other objects, walls): the thumb side's tip and
-        the finger side's row of tips (``Grip.spread`` either way), as far apart as the pre-shape opens them, and
-        everything over them."""
-        u = np.array([np.cos(yaw), np.sin(yaw)])
-        half = min(width + OPEN_CLEARANCE, self.grip.max_aperture) / 2
-        low = around[around[:, 2] > centre[2] - self.grip.depth_at(2 * half), :2] - centre[:2]
-        along, aside = low @ u, low @ np.array([-u[1], u[0]])
-        thumb = np.hypot(along + half, aside)
-        fingers = np.hypot(along - half, np.maximum(np.abs(aside) - self.grip.spread, 0.0))
-        return bool(len(low) == 0 or min(thumb.min(), fingers.min()) > FINGER_ROOM)
+    def intrusion(self, centre: np.ndarray, yaw: float, width: float, around: np.ndarray) -> float:
+        """How far (m) the points ``around`` (other objects, walls) come inside the HAND_ROOM kept round a pinch
+        from above at ``centre`` and ``yaw`` of an object ``width`` wide, 0 where they are clear: the hand's
+        collision geoms (``Grip.spheres_at``, the pre-shape's opening) swept down onto the grip's centre, then
+        along to where the tips' midpoint touches the object (``pick``)."""
+        opened = min(width + OPEN_CLEARANCE, self.grip.max_aperture)
+        lowered, touch = self.hand_at(centre, yaw, fingers=self.grip.posture(opened)), self.hand_at(centre, yaw, width)
+        spheres = self.grip.spheres_at(opened)
+        steps = int(np.ceil(np.linalg.norm(touch.position - lowered.position) / HAND_ROOM)) + 1
+        wrists = lowered.position + np.linspace(0.0, 1.0, steps)[:, None] * (touch.position - lowered.position)
+        balls = (wrists[:, None, :] + spheres[:, :3] @ lowered.rotation.T).reshape(-1, 3)
+        reach = np.tile(spheres[:, 3], steps) + HAND_ROOM
+        extent = (np.linalg.norm(balls[:, :2] - centre[:2], axis=1) + reach).max()
+        near = around[np.linalg.norm(around[:, :2] - centre[:2], axis=1) < extent]
+        # a ball's sweep down from high above: the points within its reach of the vertical ray up from its centre
+        offset = near[None, :, :] - balls[:, None, :]
+        distance = np.where(offset[..., 2] > 0, np.linalg.norm(offset[..., :2], axis=2), np.linalg.norm(offset, axis=2))
+        return float(np.maximum(reach[:, None] - distance, 0.0).max(initial=0.0))
 
     def around(self, body: str) -> np.ndarray:
         """World surface points of everything in the scene but ``body`` (objects, fixtures, distractors), now."""
