@@ -365,13 +365,14 @@ class Planner:
               tries: int = 3) -> Rows:  # fmt: skip
         """Carry the held object over ``xy`` with its bottom ``over`` metres up (slowly: the grip is only as
         strong as the hand), put it over ``xy`` again from where it hangs in the grip now, lower it until its
-        bottom is ``drop`` above ``floor``, open, retreat up. An object dropped on the way is picked again (as the
-        last ``pick`` did) and carried again, up to ``tries``; one that is not in the hand then (it fell off the
-        table) is left, the hand opened where it is."""
+        bottom is ``drop`` above ``floor``, open, retreat up. An object dropped on the way, or not lifted by the
+        pick, is picked again (as the last ``pick`` did) and carried again, up to ``tries``; one that is not in
+        the hand then (it fell off the table) is left, the hand opened where it is."""
         for _ in range(tries):
-            target, below, bottom = self.hanging_over(body, key, xy)
-            carry = self.held_at(target + [0, 0, max(over, bottom) + below] + self.jitter())
-            yield self.go(carry, max(1.0, np.linalg.norm(carry.position - self.pose.position) / CARRY_SPEED))
+            if self.holding(body, key):  # else the pick did not lift it: nothing to carry
+                target, below, bottom = self.hanging_over(body, key, xy)
+                carry = self.held_at(target + [0, 0, max(over, bottom) + below] + self.jitter())
+                yield self.go(carry, max(1.0, np.linalg.norm(carry.position - self.pose.position) / CARRY_SPEED))
             if self.holding(body, key) or not self.on_table(body, key) or self.picked is None:
                 break
             picked_body, picked_key, lift, height, side, power = self.picked
