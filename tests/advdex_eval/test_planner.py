@@ -13,12 +13,12 @@ import pytest
 from scipy.spatial import Delaunay
 
 from advdex_common import jaas, rotations
-from advdex_common.embodiments import get_embodiment, mano, mapped
+from advdex_common.embodiments import mano, mapped
 from advdex_common.errors import InputError
 from advdex_eval.env import TaskEnv
 from advdex_eval.planner import ScriptedPolicy, plans
 from advdex_eval.planner.grip import _Posable, _reach, _solver_sources, _spheres, grip, solve_grip
-from advdex_eval.planner.skills import HAND_ROOM, OPEN_CLEARANCE, Planner, round_outline
+from advdex_eval.planner.skills import HAND_ROOM, Planner, round_outline
 from advdex_eval.planner.wrap import _polar, _Surface, wrap
 from advdex_eval.runner.execute import run_trial
 from advdex_eval.runner.plan import Trial
@@ -108,21 +108,26 @@ def test_the_fingers_reach_depth_at_past_the_grip_centre(embodiment):
     # MuJoCo's collision of the posed hand with the table is the judge: a grip centre this far over the table
     # (plus 2 mm) keeps every finger off it, 3 mm lower something touches it
     env = TaskEnv("press_button", embodiment, render=False)
-    model, data = env.model, env.data
     planner = Planner(env, grip(embodiment), np.random.default_rng(0))
-    table, hand = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "table"), hand_bodies(model)
-    emb = get_embodiment(embodiment)
+    table = mujoco.mj_name2id(env.model, mujoco.mjtObj.mjOBJ_GEOM, "table")
     for aperture in (planner.grip.apertures[0], 0.04, 0.08):  # the solved range
         depth = planner.grip.depth_at(aperture)
-        touches = []
-        for gap in (0.002, -0.003):
-            row = planner.hand_at([-0.1, 0.25, depth + gap], 0.3, aperture).row()
-            native, _ = emb.hand_from_jaas(np.where(emb.hand_mask("right"), row, 0.0), "right")
-            env.hand.set_native(data, native)
-            mujoco.mj_forward(model, data)
-            pairs = zip(data.contact.geom1[: data.ncon], data.contact.geom2[: data.ncon], strict=True)
-            touches.append(any(table in pair and hand[model.geom_bodyid[list(pair)]].any() for pair in pairs))
+        touches = [
+            bool((hand_contacts(env, planner.hand_at([-0.1, 0.25, depth + gap], 0.3, aperture)) == table).any())
+            for gap in (0.002, -0.003)
+        ]
         assert touches == [False, True], (aperture, depth)
+
+
+def hand_contacts(env: TaskEnv, pose) -> np.ndarray:
+    """The geoms that the hand, posed at ``pose`` (a HandPose) in ``env``'s scene, touches (MuJoCo's collision)."""
+    model, data, emb = env.model, env.data, env.embodiment
+    native, _ = emb.hand_from_jaas(np.where(emb.hand_mask("right"), pose.row(), 0.0), "right")
+    env.hand.set_native(data, native)
+    mujoco.mj_forward(model, data)
+    pairs = np.stack([data.contact.geom1[: data.ncon], data.contact.geom2[: data.ncon]])
+    on_hand = hand_bodies(model)[model.geom_bodyid[pairs]]
+    return np.concatenate([pairs[1][on_hand[0] & ~on_hand[1]], pairs[0][on_hand[1] & ~on_hand[0]]])
 
 
 @pytest.mark.parametrize("embodiment", EMBODIMENTS)
@@ -267,7 +272,6 @@ def test_a_pinch_beside_a_wall_comes_down_least_far_into_it(embodiment):
     # MuJoCo's collision of the opened hand, lowered onto the ball in steps, with the basket is the judge
     env = TaskEnv("grasp_multi", embodiment, render=False)
     env.reset(protocol("grasp_multi", 0)[8])  # the ball 1.1 cm from the basket's wall
-    model, data, emb = env.model, env.data, get_embodiment(embodiment)
     planner = Planner(env, grip(embodiment), np.random.default_rng(0))
     points, around = planner.points("yellow_ball"), planner.around("yellow_ball")
     centre, yaw, width = planner.grasp_of(points, around=around)
@@ -277,17 +281,9 @@ def test_a_pinch_beside_a_wall_comes_down_least_far_into_it(embodiment):
     assert max(depths) > HAND_ROOM + 0.004  # the wall is in the way at some yaws
 
     def strikes(yaw: float) -> bool:
-        basket, hand = model.body("basket").id, hand_bodies(model)
-        opened = planner.grip.posture(min(width + OPEN_CLEARANCE, planner.grip.max_aperture))
-        for height in np.arange(0.0, 0.1, 0.005):
-            row = planner.hand_at(centre + [0, 0, height], yaw, fingers=opened).row()
-            native, _ = emb.hand_from_jaas(np.where(emb.hand_mask("right"), row, 0.0), "right")
-            env.hand.set_native(data, native)
-            mujoco.mj_forward(model, data)
-            bodies = model.geom_bodyid[np.stack([data.contact.geom1[: data.ncon], data.contact.geom2[: data.ncon]])]
-            if np.any((bodies == basket).any(axis=0) & hand[bodies].any(axis=0)):
-                return True
-        return False
+        basket, opened = env.model.body("basket").id, planner.grip.posture(planner.opening(width))
+        poses = [planner.hand_at(centre + [0, 0, height], yaw, fingers=opened) for height in np.arange(0, 0.1, 0.005)]
+        return any((env.model.geom_bodyid[hand_contacts(env, pose)] == basket).any() for pose in poses)
 
     assert not strikes(yaw)
     assert strikes(yaws[int(np.argmax(depths))])

@@ -10,7 +10,7 @@ import itertools
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from advdex_eval.planner.skills import CARRY_SPEED, OPEN_CLEARANCE, Planner, Rows, rotation_about
+from advdex_eval.planner.skills import CARRY_SPEED, Planner, Rows, rotation_about
 from advdex_eval.tasks.base import body_id, pose, support
 from advdex_eval.tasks.grasp_single import in_receptacle
 from advdex_eval.tasks.objects import LEAD_IN_LENGTH, STICK_HANDLE, STICK_SHAFT
@@ -265,7 +265,7 @@ def tool_use(p: Planner, info: dict) -> Rows:
     yaw = np.arctan2(direction[1], direction[0]) + np.pi  # the grip's axis from the thumb in front to the fingers
     thickness = 2 * STICK_HANDLE.size[1]
     closed = thickness - p.grip.squeeze  # 0.5 and 1.5 times: human hand 12 and 4/20, DexH13 10 and 5/20
-    opened = min(thickness + OPEN_CLEARANCE, p.grip.max_aperture)
+    opened = p.opening(thickness)
     # the handle's middle, or higher where the fingers reach further past the grip's centre: clear of the table
     depth = max(p.grip.depth_at(opened), p.grip.depth_at(closed))
     height = max(float(handle[2]), float(p.points(stick)[:, 2].min()) + depth + 0.002)

@@ -198,12 +198,17 @@ class Planner:
             least = min(least, (depth, pinch), key=lambda kept: kept[0])
         return least[1][1:]
 
+    def opening(self, width: float) -> float:
+        """The aperture a pinch of an object ``width`` wide comes down opened to (OPEN_CLEARANCE wider, at most
+        the grip's widest)."""
+        return min(width + OPEN_CLEARANCE, self.grip.max_aperture)
+
     def intrusion(self, centre: np.ndarray, yaw: float, width: float, around: np.ndarray) -> float:
         """How far (m) the points ``around`` (other objects, walls) come inside the HAND_ROOM kept round a pinch
         from above at ``centre`` and ``yaw`` of an object ``width`` wide, 0 where they are clear: the hand's
         collision geoms (``Grip.spheres_at``, the pre-shape's opening) swept down onto the grip's centre, then
         along to where the tips' midpoint touches the object (``pick``)."""
-        opened = min(width + OPEN_CLEARANCE, self.grip.max_aperture)
+        opened = self.opening(width)
         lowered, touch = self.hand_at(centre, yaw, fingers=self.grip.posture(opened)), self.hand_at(centre, yaw, width)
         spheres = self.grip.spheres_at(opened)
         steps = int(np.ceil(np.linalg.norm(touch.position - lowered.position) / HAND_ROOM)) + 1
@@ -258,7 +263,7 @@ class Planner:
             if attempt:
                 yield from self.release(0.06)
             self.yaw, self.side, self.wrapped = yaw, side, None
-            opened = self.grip.posture(min(width + OPEN_CLEARANCE, self.grip.max_aperture))
+            opened = self.grip.posture(self.opening(width))
             # a pinch closes past the object; harder on flat sides, whose contact normals lie along the pinch
             # wherever the tips land, than on a curved one, which a hard squeeze pops out (module constants)
             round_ = round_outline(points)
