@@ -5,8 +5,10 @@ RUN := $(UV) run --frozen
 
 .PHONY: sync demo test bench lint format
 
+# --compile-bytecode: every tool starts without compiling its imports (torch's alone take seconds), also where
+# Python may not write .pyc files (PYTHONDONTWRITEBYTECODE, read-only installs).
 sync:
-	$(UV) sync --frozen
+	$(UV) sync --frozen --compile-bytecode
 
 demo: sync
 	$(RUN) bash scripts/demo.sh
