@@ -59,6 +59,21 @@ def test_image_size_and_rates_are_configurable():
     assert env.step(home_native("gripper"))["image"] is None
 
 
+def test_the_renderer_draws_what_mujocos_default_renderer_draws():
+    """offscreen_renderer is made with the smallest font and a scene sized to the model: on the scene with the
+    most geoms (pour_water's spheres) its image is MuJoCo's default renderer's, pixel for pixel."""
+    needs_rendering()
+    with TaskEnv("pour_water", "mano") as env:
+        env.step(home_native("mano"))
+        default = mujoco.Renderer(env.model, 96, 96)
+        default.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
+        default.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
+        default.update_scene(env.data, camera="main")
+        expected = default.render()
+        default.close()
+        assert env.model.ngeom > 60 and np.array_equal(env.render(), expected)
+
+
 @pytest.mark.parametrize("embodiment", EMBODIMENTS)
 def test_state_round_trips_the_hand_pose(embodiment):
     env = TaskEnv("grasp_single", embodiment, render=False)

@@ -15,6 +15,7 @@ from scipy.spatial.transform import Rotation
 
 from advdex_common import jaas
 from advdex_common.embodiments import get_embodiment
+from advdex_common.embodiments.base import pose_to_native
 from advdex_common.embodiments.mapped import NATIVE_MIRROR
 from advdex_common.errors import InputError
 from advdex_common.kinematics import JOINT_RANGES, KEYPOINT_NAMES, canonical_hand_description, hand_keypoints
@@ -201,6 +202,27 @@ def test_jaas_round_trip_through_the_simulator_on_both_hands(embodiment):
         mujoco.mj_forward(model, data)
         back, mask = emb.to_jaas(np.concatenate([hand.read_native(data) for hand in hands]))
         np.testing.assert_allclose(back, np.where(mask, vector, 0.0), atol=1e-5)
+
+
+@pytest.mark.parametrize("embodiment", ["dexh13", "gripper"])
+def test_read_native_gives_the_wrist_as_pose_to_native_does(embodiment):
+    """read_native takes a robot's wrist rotation vector from MuJoCo's quaternion (mju_quat2Vel): the same
+    vector as pose_to_native on the body's matrix, for any rotation, half turns and near-identity included."""
+    model, data, hand = compiled(embodiment)
+    rng = np.random.default_rng(1)
+    rotations = Rotation.random(40, random_state=2)
+    axes = rng.normal(size=(8, 3))
+    near = [a / np.linalg.norm(a) * angle for a in axes for angle in (np.pi - 1e-9, 1e-9, 0.0)]
+    for rotvec in [*rotations.as_rotvec(), *near]:
+        native = np.concatenate([rng.normal(0.0, 0.1, 3), rotvec, hand.embodiment.lower])
+        hand.set_native(data, native)
+        mujoco.mj_forward(model, data)
+        expected = pose_to_native(data.xmat[hand.root].reshape(3, 3), data.xpos[hand.root])
+        read = hand.read_native(data)
+        assert np.linalg.norm(read[3:6]) <= np.pi + 1e-12
+        assert Rotation.from_rotvec(read[3:6]).approx_equal(Rotation.from_rotvec(rotvec), atol=1e-9)
+        if np.linalg.norm(rotvec) < np.pi - 1e-6:  # at a half turn either of the two vectors is right
+            np.testing.assert_allclose(read[:6], expected, atol=1e-12)
 
 
 def contact_free_target(embodiment: str, side: str, rng: np.random.Generator) -> np.ndarray:

@@ -7,7 +7,7 @@ import numpy as np
 
 from advdex_common import jaas
 from advdex_common.embodiments import get_embodiment
-from advdex_common.embodiments.base import jaas_to_wrist, native_to_pose, pose_to_native, wrist_to_jaas
+from advdex_common.embodiments.base import jaas_to_wrist, native_to_pose, wrist_to_jaas
 from advdex_common.errors import InputError
 from advdex_eval.sim.mjcf import WRIST_JOINT, WRIST_TARGET
 from advdex_eval.sim.trees import hand_description
@@ -116,11 +116,17 @@ class HandModel:
         data.ctrl[self.ctrl] = u0 + fraction * (u1 - u0)
 
     def read_native(self, data: mujoco.MjData) -> np.ndarray:
-        """The hand's native vector now: its wrist frame from the root body's pose, joints from qpos."""
-        rotation, position = data.xmat[self.root].reshape(3, 3), data.xpos[self.root]
+        """The hand's native vector now: its wrist frame from the root body's pose, joints from qpos.
+
+        A robot's wrist rotation is MuJoCo's own rotation vector of the body's quaternion (mju_quat2Vel: angle
+        in [0, pi], the vector pose_to_native gives, to rounding) in microseconds, not through the batched
+        conversions (a third of a millisecond for one pose); it is read at every control step."""
         q = data.qpos[self.qpos]
         if not self.is_mano:
-            return np.concatenate([pose_to_native(rotation, position), q])
+            axis_angle = np.empty(3)
+            mujoco.mju_quat2Vel(axis_angle, data.xquat[self.root], 1.0)
+            return np.concatenate([data.xpos[self.root], axis_angle, q])
+        rotation, position = data.xmat[self.root].reshape(3, 3), data.xpos[self.root]
         hand = np.zeros(jaas.HAND_DIM)
         hand[jaas.WRIST], hand[jaas.FINGER_JOINTS] = wrist_to_jaas(rotation, position), q
         return self.embodiment.hand_from_jaas(hand, self.side)[0]

@@ -20,6 +20,7 @@ import mujoco
 # DexH13's grasp_single scene took 6-8 ms with 28 x 16 and 3-4.4 ms with 16 x 8; the facets' departure from a
 # 1 cm capsule (0.2 mm) is a thirtieth of a pixel at 96 px (docs/sim-models.md, "Speed").
 QUALITY = {"offsamples": 0, "shadowsize": 1024, "numslices": 16, "numstacks": 8}
+SPARE_GEOMS = 1000  # a renderer's room for decorations beyond the model's own geoms and sites
 
 
 def set_quality(quality) -> None:
@@ -36,11 +37,16 @@ def _import_triton_first() -> None:
 
 def offscreen_renderer(model: mujoco.MjModel, size: int, shadows: bool = False) -> mujoco.Renderer:
     """A ``size`` x ``size`` renderer of ``model``, shadows as asked and reflections off (software rendering is
-    several times slower with them); the model's offscreen buffer is enlarged to fit."""
+    several times slower with them); the model's offscreen buffer is enlarged to fit.
+
+    Made for each new model (a trial's scene), so made cheaply: the smallest font (no text is drawn; MuJoCo's
+    default 150% font took 110 ms of the 175 ms a renderer cost) and room in the scene for every geom and site
+    of the model plus SPARE_GEOMS decorations instead of 10000 (30-90 ms to allocate)."""
     _import_triton_first()
     buffer = model.vis.global_
     buffer.offwidth, buffer.offheight = max(buffer.offwidth, size), max(buffer.offheight, size)
-    renderer = mujoco.Renderer(model, size, size)
+    room = model.ngeom + model.nsite + SPARE_GEOMS
+    renderer = mujoco.Renderer(model, size, size, max_geom=room, font_scale=mujoco.mjtFontScale.mjFONTSCALE_50)
     renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = bool(shadows)
     renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
     return renderer

@@ -451,8 +451,9 @@ def held(model: mujoco.MjModel, data: mujoco.MjData, name: str) -> bool:
 def in_tray(xyz: np.ndarray, tray_pose: np.ndarray, inner: tuple[float, float], height: float) -> tuple[bool, str]:
     """Whether a point (an object's centre) is inside an open box at ``tray_pose`` (7,) with ``inner`` half
     extents and walls ``height`` tall: within the inner walls and below the rim. Says where it is otherwise."""
-    rotation = Rotation.from_quat(tray_pose[3:], scalar_first=True)
-    local = rotation.inv().apply(xyz - tray_pose[:3])
+    inverse, local = np.empty(4), np.empty(3)  # MuJoCo's quaternion functions: checked at every control step
+    mujoco.mju_negQuat(inverse, tray_pose[3:])
+    mujoco.mju_rotVecQuat(local, np.asarray(xyz, np.float64) - tray_pose[:3], inverse)
     outside = np.abs(local[:2]) - inner
     if np.any(outside > 0):
         return False, f"{100 * outside.max():.1f} cm outside its walls"
