@@ -59,19 +59,27 @@ def test_image_size_and_rates_are_configurable():
     assert env.step(home_native("gripper"))["image"] is None
 
 
-def test_the_renderer_draws_what_mujocos_default_renderer_draws():
-    """offscreen_renderer is made with the smallest font and a scene sized to the model: on the scene with the
-    most geoms (pour_water's spheres) its image is MuJoCo's default renderer's, pixel for pixel."""
+def test_the_renderers_draw_what_mujocos_default_renderer_draws():
+    """The env's renderers share one GL context, use the smallest font and a scene sized to the model: two
+    alive at once, on two scenes (pour_water's, with the most geoms, and push_cube's), at two sizes, rendered
+    in turn, each gives MuJoCo's default renderer's image, pixel for pixel."""
     needs_rendering()
-    with TaskEnv("pour_water", "mano") as env:
-        env.step(home_native("mano"))
-        default = mujoco.Renderer(env.model, 96, 96)
-        default.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
-        default.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
-        default.update_scene(env.data, camera="main")
-        expected = default.render()
-        default.close()
-        assert env.model.ngeom > 60 and np.array_equal(env.render(), expected)
+
+    def default_image(env, size):
+        renderer = mujoco.Renderer(env.model, size, size)
+        renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
+        renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
+        renderer.update_scene(env.data, camera="main")
+        image = renderer.render()
+        renderer.close()
+        return image
+
+    with TaskEnv("pour_water", "mano") as pour, TaskEnv("push_cube", "dexh13", image_size=64) as push:
+        for _ in range(2):
+            images = [env.step(home_native(env.embodiment_name))["image"] for env in (pour, push)]
+            assert pour.model.ngeom > 60 and images[0].shape == (96, 96, 3) and images[1].shape == (64, 64, 3)
+            for env, image in zip((pour, push), images, strict=True):
+                assert np.array_equal(image, default_image(env, env.image_size))
 
 
 @pytest.mark.parametrize("embodiment", EMBODIMENTS)

@@ -19,7 +19,7 @@ import numpy as np
 from advdex_common.embodiments import get_embodiment
 from advdex_common.errors import InputError
 from advdex_eval.sim import EMBODIMENTS, HandModel
-from advdex_eval.sim.render import offscreen_renderer
+from advdex_eval.sim.render import OffscreenRenderer
 from advdex_eval.tasks import TrialSpec, get_task, protocol
 from advdex_eval.tasks.base import HAND_PREFIX, LOOKS, camera_pose, pose
 
@@ -70,7 +70,7 @@ class TaskEnv:
         self.camera_jitter = camera_jitter
         self.time_limit_s = self.task.time_limit_s
         self._xml: str | None = None
-        self._renderer: mujoco.Renderer | None = None
+        self._renderer: OffscreenRenderer | None = None
         self.reset(protocol(task, 0, variant)[0])
 
     def reset(self, spec: TrialSpec) -> dict:
@@ -87,7 +87,7 @@ class TaskEnv:
             self.hand = HandModel(self.model, self.embodiment_name, "right", HAND_PREFIX)
             self._xml = xml
         if self.rendering and self._renderer is None:
-            self._renderer = offscreen_renderer(self.model, self.image_size, self.shadows)
+            self._renderer = OffscreenRenderer(self.model, self.image_size, self.shadows)
         self.data = mujoco.MjData(self.model)
         self.spec = spec
         self.camera_shift = np.asarray(LOOKS[self.variant].camera_shift, np.float64)

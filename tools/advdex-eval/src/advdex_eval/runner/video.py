@@ -21,10 +21,10 @@ class Camera:
 
     def __call__(self, env) -> np.ndarray:
         if env.model is not self.model:
-            from advdex_eval.sim.render import offscreen_renderer
+            from advdex_eval.sim.render import OffscreenRenderer
 
             self.close()
-            self.renderer = offscreen_renderer(env.model, self.size, bool(getattr(env, "shadows", False)))
+            self.renderer = OffscreenRenderer(env.model, self.size, bool(getattr(env, "shadows", False)))
             self.model = env.model
         self.renderer.update_scene(env.data, camera="main")
         return self.renderer.render()
