@@ -5,7 +5,8 @@ Run: ``uv run python bench/bench_sim_step.py`` (sets MUJOCO_GL=egl unless set). 
 (advdex_eval.sim) closing its fingers over a box on a reflective, checkered table, one shadow-casting light, one
 fixed camera. The render settings (MuJoCo's defaults: 4x multisampling, 4096 shadow map, round geoms in 28
 slices, shadows and reflections on; and the task scenes', ``sim.render.QUALITY``) run round-robin, each on its
-own MjData, so that a load change on a shared machine hits all of them alike.
+own MjData, so that a load change on a shared machine hits all of them alike; the task scenes' settings
+through the tasks' renderer (advdex_eval.sim.render.OffscreenRenderer), the others through mujoco.Renderer.
 Prints one JSON line per setting: medians (ms, wall clock) of the physics (50 mj_step), the render
 (update_scene + render) and the whole control step, the step's process CPU time (all threads, Mesa's included:
 less sensitive to other jobs on the machine), and the load average; if rendering is unavailable, one line
@@ -31,7 +32,7 @@ except Exception as err:  # the GL backend does not load: import without it, mea
 import numpy as np  # noqa: E402
 
 from advdex_eval.sim import HandModel, hand_options, hand_spec  # noqa: E402
-from advdex_eval.sim.render import QUALITY  # noqa: E402
+from advdex_eval.sim.render import QUALITY, OffscreenRenderer  # noqa: E402
 
 CONTROL_STEPS, WARMUP = 60, 5
 PHYSICS_STEPS = 50  # 0.1 s at 500 Hz
@@ -79,14 +80,15 @@ def pose(hand: HandModel, k: int) -> np.ndarray:
     return np.concatenate([[-0.07, 0.0, 0.1 - 0.02 * closure], [np.pi, 0.0, 0.0], joints])
 
 
-def renderers(model: mujoco.MjModel) -> dict[tuple[int, int, int, int], mujoco.Renderer]:
-    """One renderer per (multisamples, shadow map size, slices, stacks): all are fixed when the GL context is
-    made."""
+def renderers(model: mujoco.MjModel) -> dict[tuple[int, int, int, int], mujoco.Renderer | OffscreenRenderer]:
+    """One renderer per (multisamples, shadow map size, slices, stacks): all are fixed when the renderer's
+    MjrContext is made. The task scenes' settings are drawn by their own renderer (OffscreenRenderer), the
+    others by mujoco.Renderer."""
     made = {}
     for key in {setting[:4] for setting in SETTINGS}:
         quality = model.vis.quality
         quality.offsamples, quality.shadowsize, quality.numslices, quality.numstacks = key
-        made[key] = mujoco.Renderer(model, SIZE, SIZE)
+        made[key] = OffscreenRenderer(model, SIZE) if key == PROJECT else mujoco.Renderer(model, SIZE, SIZE)
     return made
 
 
