@@ -1,4 +1,5 @@
-"""Offscreen renderers, made in one place.
+"""Offscreen renderers, made in one place: OffscreenRenderer, on one GL context shared by the process's
+renderers (use them from one thread at a time).
 
 Mesa's software renderer (llvmpipe, what MUJOCO_GL=egl uses on a machine without a GPU) and triton (which torch
 imports lazily, e.g. when transformers loads the policy's text encoder) each carry their own LLVM: importing
