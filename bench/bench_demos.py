@@ -10,7 +10,10 @@ After one warm-up episode (policy and scene built, renderer made), the steady st
 ``frames_per_s`` = frames recorded / wall time, ``frames_per_cpu_s`` = frames / process CPU time (all threads,
 Mesa's llvmpipe included: the figure per core when one worker has a core to itself); ``kept`` counts only the
 frames of the episodes written (successes). The same episodes without the watcher give the recording's own cost
-per frame. Prints one JSON line, with the load average.
+per frame. The floor of a frame's cost, what no Python can remove: ``physics_ms_per_frame`` (MuJoCo's own timer
+of mj_step over the recorded episodes, their reset's settling included) and ``render_cpu_ms_per_frame`` (the
+96 px render's CPU time, Mesa's threads included); ``frames_per_cpu_s_bound`` = 1000 / their sum is the most a
+core could record with everything else free. Prints one JSON line, with the load average.
 """
 
 from __future__ import annotations
@@ -24,6 +27,8 @@ import time
 from dataclasses import replace
 
 os.environ.setdefault("MUJOCO_GL", "egl")
+
+import mujoco  # noqa: E402
 
 from advdex_eval.demos import DOMAINS, PHYSICS_HZ, RecordSettings, episode_spec  # noqa: E402
 from advdex_eval.runner.plan import Trial  # noqa: E402
@@ -45,22 +50,43 @@ def scripted_available() -> bool:
     return True
 
 
-def timed(trials, config, policy) -> tuple[list[dict], list[float], list[float]]:
+class TimedCamera:
+    """The Recorder's camera, its calls' CPU time summed in ``cpu_s``."""
+
+    def __init__(self, camera):
+        self.camera, self.cpu_s = camera, 0.0
+
+    def __call__(self, env):
+        start = time.process_time()
+        image = self.camera(env)
+        self.cpu_s += time.process_time() - start
+        return image
+
+    def close(self) -> None:
+        self.camera.close()
+
+
+def timed(trials, config, policy) -> tuple[list[dict], list[float], list[float], list[float], list[float]]:
     """The records of ``trials`` run as a demos worker runs them (``run_local``, with a policy built once for
-    both passes) and, after each, the wall and CPU clocks."""
+    both passes) and, after each, the wall and CPU clocks, the render's CPU time so far and the trial's physics
+    time (s)."""
     envs = _Envs(config, render=getattr(policy, "needs_image", True))
     watcher = build_watcher(config)
-    records, walls, cpus = [], [], []
+    if watcher is not None:
+        watcher.images = TimedCamera(watcher.images)
+    records, walls, cpus, renders, physics = [], [], [], [], []
     try:
         for trial in trials:
             records.append(_run(envs, policy, trial, config, None, watcher))
             walls.append(time.perf_counter())
             cpus.append(time.process_time())
+            renders.append(watcher.images.cpu_s if watcher is not None else 0.0)
+            physics.append(envs.get(trial.spec.task).data.timer[mujoco.mjtTimer.mjTIMER_STEP].duration)
     finally:
         envs.close()
         if watcher is not None:
             watcher.close()
-    return records, walls, cpus
+    return records, walls, cpus, renders, physics
 
 
 def main() -> None:
@@ -80,11 +106,13 @@ def main() -> None:
         start = time.perf_counter()
         agent = build_policy(config.policy, context)
         built = time.perf_counter()
-        records, walls, cpus = timed(trials, config, agent)
+        records, walls, cpus, renders, physics = timed(trials, config, agent)
         first_wall = walls[0] - built
-        plain, plain_walls, plain_cpus = timed(trials[: max(2, len(trials) // 2)], replace(config, watch=None), agent)
+        plain_trials = trials[: max(2, len(trials) // 2)]
+        plain, plain_walls, plain_cpus, *_ = timed(plain_trials, replace(config, watch=None), agent)
     steady = records[1:]
     frames = sum(r["frames"] for r in steady)
+    physics_ms, render_ms = 1000 * sum(physics[1:]) / frames, 1000 * (renders[-1] - renders[0]) / frames
     kept = sum(r["frames"] for r in steady if r.get("file"))
     wall, cpu = walls[-1] - walls[0], cpus[-1] - cpus[0]
     plain_steps = sum(r["steps"] for r in plain[1:])
@@ -108,6 +136,9 @@ def main() -> None:
         "ms_per_frame": round(1000 * wall / frames, 2),
         "ms_per_step_without_recording": round(1000 * plain_wall / max(1, plain_steps), 2),
         "cpu_ms_per_step_without_recording": round(1000 * plain_cpu / max(1, plain_steps), 2),
+        "physics_ms_per_frame": round(physics_ms, 2),
+        "render_cpu_ms_per_frame": round(render_ms, 2),
+        "frames_per_cpu_s_bound": round(1000 / (physics_ms + render_ms), 1),
         "policy_build_s": round(built - start, 2),
         "warmup_episode_s": round(first_wall, 2),
         "cpus": os.cpu_count(),
