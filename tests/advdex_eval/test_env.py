@@ -102,6 +102,20 @@ def test_state_round_trips_the_hand_pose(embodiment):
     np.testing.assert_allclose(state[mask][:9], expected[mask][:9], atol=5e-3)
 
 
+def test_an_observations_state_is_of_its_own_moment_when_read_later():
+    # the JAAS state is converted when first read: read after more steps, it is still the observed moment's
+    env = TaskEnv("push_cube", "dexh13", render=False)
+    first = env.reset(protocol("push_cube", 0)[0])
+    native = env.hand.read_native(env.data).copy()
+    native[0] += 0.02
+    now = env.step(native)
+    expected, mask = env.embodiment.to_jaas(np.concatenate([first["native"], np.zeros(19)]), hands=("right",))
+    np.testing.assert_allclose(first["state"], expected, atol=1e-6)
+    assert not np.allclose(now["state"], first["state"])
+    assert list(now) == ["image", "state", "state_mask", "native", "instruction", "time"]
+    assert dict(now)["state_mask"].tolist() == mask.tolist()
+
+
 def test_the_hand_moves_smoothly_between_control_steps():
     # its targets ramp over each step: it is still moving at the commanded speed when the step ends (set at once,
     # the wrist reached each target within 30 ms and stood still until the next)

@@ -10,6 +10,7 @@ picks its GL backend on import).
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator, Mapping
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -24,6 +25,29 @@ from advdex_eval.tasks import TrialSpec, get_task, protocol
 from advdex_eval.tasks.base import HAND_PREFIX, LOOKS, camera_pose, pose
 
 CAMERA_JITTER_STREAM = 0x43414D  # "CAM": the jitter's own random stream, so the scene's draws do not change
+
+
+class Observation(Mapping):
+    """One observation of TaskEnv (a read-only mapping of its keys). The JAAS ``state`` and ``state_mask`` are
+    converted from the hand's native vector of that moment when first read: a policy with privileged state
+    (``scripted``) reads them once a block, and the conversion cost a tenth of a millisecond or more a step."""
+
+    KEYS = ("image", "state", "state_mask", "native", "instruction", "time")
+
+    def __init__(self, embodiment, hand: np.ndarray, **entries):
+        self._embodiment, self._hand, self._entries = embodiment, hand, entries
+
+    def __getitem__(self, key: str):
+        if key in ("state", "state_mask") and key not in self._entries:
+            pair = np.concatenate([self._hand, np.zeros_like(self._hand)])
+            self._entries["state"], self._entries["state_mask"] = self._embodiment.to_jaas(pair, hands=("right",))
+        return self._entries[key]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.KEYS)
+
+    def __len__(self) -> int:
+        return len(self.KEYS)
 
 
 class TaskEnv:
@@ -119,19 +143,12 @@ class TaskEnv:
         self._renderer.update_scene(self.data, camera="main")
         return self._renderer.render()
 
-    def observation(self) -> dict:
+    def observation(self) -> Observation:
         """image, state (108,) float32 JAAS of the hand read back from the simulator, state_mask (108,) bool,
         native (D,) float32, instruction, time (s)."""
         native = self.hand.read_native(self.data)
-        state, mask = self.embodiment.to_jaas(np.concatenate([native, np.zeros_like(native)]), hands=("right",))
-        return {
-            "image": self.render(),
-            "state": state,
-            "state_mask": mask,
-            "native": native.astype(np.float32),
-            "instruction": self.instruction,
-            "time": float(self.data.time),
-        }
+        return Observation(self.embodiment, native, image=self.render(), native=native.astype(np.float32),
+                           instruction=self.instruction, time=float(self.data.time))  # fmt: skip
 
     def success(self) -> tuple[bool, str | None]:
         """The task's success test now, with the reason when it fails."""

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import mujoco
 import numpy as np
 
@@ -16,6 +18,14 @@ from advdex_eval.sim.trees import hand_description
 # to the new one in this many even steps (100 Hz at 10 Hz control). Set all at once, the 10 Hz command jerked the
 # wrist at up to 149 m/s^2 in a 0.15 m/s move (9 m/s^2 ramped) and shook held objects out of the hands.
 COMMAND_UPDATES = 10
+
+
+@functools.cache
+def _update_counts(steps: int) -> tuple[int, ...]:
+    """The physics steps between target updates: ``steps`` in min(COMMAND_UPDATES, steps) parts as even as can
+    be, the longer ones first."""
+    parts = min(COMMAND_UPDATES, steps)
+    return tuple(steps // parts + (k < steps % parts) for k in range(parts))
 
 
 class HandModel:
@@ -95,25 +105,26 @@ class HandModel:
         set-points (one control step of TaskEnv)."""
         start = self.targets(data)
         self.command(data, native)
-        end, done = self.targets(data), 0
-        for part in np.array_split(np.arange(steps), min(COMMAND_UPDATES, steps)):
-            done += len(part)
-            self.blend_targets(data, start, end, done / steps)
-            mujoco.mj_step(model, data, nstep=len(part))
+        counts = _update_counts(steps)
+        ramp = self.ramp(start, self.targets(data), np.cumsum(counts) / steps)
+        for count, position, quat, controls in zip(counts, *ramp, strict=True):
+            data.mocap_pos[self.mocap], data.mocap_quat[self.mocap], data.ctrl[self.ctrl] = position, quat, controls
+            mujoco.mj_step(model, data, nstep=count)
 
     def targets(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The hand's targets now (copies): wrist position, wrist quaternion (w first), actuator controls."""
         return data.mocap_pos[self.mocap].copy(), data.mocap_quat[self.mocap].copy(), data.ctrl[self.ctrl].copy()
 
-    def blend_targets(self, data: mujoco.MjData, start: tuple, end: tuple, fraction: float) -> None:
-        """Set the targets ``fraction`` of the way from ``start`` to ``end`` (two ``targets``): positions and
-        controls linearly, the quaternion normalised along the shorter arc."""
+    @staticmethod
+    def ramp(start: tuple, end: tuple, fractions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The targets ``fractions`` (n,) of the way from ``start`` to ``end`` (two ``targets``), one row each:
+        positions and controls linearly, the quaternion normalised along the shorter arc."""
         (p0, q0, u0), (p1, q1, u1) = start, end
         q1 = q1 if q0 @ q1 >= 0 else -q1
-        quat = q0 + fraction * (q1 - q0)
-        data.mocap_pos[self.mocap] = p0 + fraction * (p1 - p0)
-        data.mocap_quat[self.mocap] = quat / np.linalg.norm(quat)
-        data.ctrl[self.ctrl] = u0 + fraction * (u1 - u0)
+        f = fractions[:, None]
+        quats = q0 + f * (q1 - q0)
+        norms = np.sqrt([quat.dot(quat) for quat in quats])  # each as np.linalg.norm computes it
+        return p0 + f * (p1 - p0), quats / norms[:, None], u0 + f * (u1 - u0)
 
     def read_native(self, data: mujoco.MjData) -> np.ndarray:
         """The hand's native vector now: its wrist frame from the root body's pose, joints from qpos.
