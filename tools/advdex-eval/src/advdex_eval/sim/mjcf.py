@@ -8,6 +8,7 @@ mocap body WRIST_TARGET through the weld WRIST_WELD. See docs/sim-models.md.
 
 from __future__ import annotations
 
+import functools
 import xml.etree.ElementTree as ET
 
 import mujoco
@@ -183,8 +184,10 @@ def tree_to_mjcf(tree: KinematicTree, look: Style, model: str, cls: str) -> str:
     return ET.tostring(root, encoding="unicode") + "\n"
 
 
+@functools.cache
 def hand_mjcf(embodiment: str, side: str = "right", skin_tone: int = 0) -> str:
-    """The MJCF document of one embodiment's hand ("mano" = human, "dexh13", "gripper") of one side."""
+    """The MJCF document of one embodiment's hand ("mano" = human, "dexh13", "gripper") of one side (made once
+    per process: 5-10 ms, and every trial's scene attaches one)."""
     return tree_to_mjcf(
         hand_description(embodiment, side), style(embodiment, skin_tone), f"{embodiment}_{side}", embodiment
     )

@@ -135,6 +135,13 @@ class Thing:
         return points
 
     @functools.cached_property
+    def part_masses(self) -> tuple[float, ...]:
+        """The mass of each solid part: the thing's mass spread over them by the volume of their convex hulls
+        (MuJoCo collides with those)."""
+        volumes = np.array([p.trimesh().convex_hull.volume for p in self.parts if not p.visual])
+        return tuple(self.mass * volumes / volumes.sum())
+
+    @functools.cached_property
     def rest_z(self) -> float:
         """Height of the object's origin above the table when it rests in its own orientation."""
         return float(-self.mesh.bounds[0, 2])
@@ -187,8 +194,7 @@ def add_thing(
     if free and not fixture:
         body.add_freejoint(name=f"{name}/free")
     if not fixture:
-        volumes = np.array([p.trimesh().convex_hull.volume for p in thing.parts if not p.visual])
-        masses = iter(thing.mass * volumes / volumes.sum())
+        masses = iter(thing.part_masses)
     contact = STATIC if fixture else DYNAMIC
     for i, part in enumerate(thing.parts):
         geom = body.add_geom(
