@@ -10,7 +10,8 @@ through the tasks' renderer (advdex_eval.sim.render.OffscreenRenderer), the othe
 Prints one JSON line per setting: medians (ms, wall clock) of the physics (50 mj_step), the render
 (update_scene + render) and the whole control step, the step's process CPU time (all threads, Mesa's included:
 less sensitive to other jobs on the machine), and the load average; if rendering is unavailable, one line
-saying why and the physics alone. Mesa's llvmpipe threads follow LP_NUM_THREADS (0 = render in the caller).
+saying why and the physics alone. Mesa's llvmpipe threads follow LP_NUM_THREADS (0 = render in the caller, what
+the project sets unless it is set).
 """
 
 from __future__ import annotations
@@ -83,9 +84,10 @@ def pose(hand: HandModel, k: int) -> np.ndarray:
 def renderers(model: mujoco.MjModel) -> dict[tuple[int, int, int, int], mujoco.Renderer | OffscreenRenderer]:
     """One renderer per (multisamples, shadow map size, slices, stacks): all are fixed when the renderer's
     MjrContext is made. The task scenes' settings are drawn by their own renderer (OffscreenRenderer), the
-    others by mujoco.Renderer."""
+    others by mujoco.Renderer. The project's is made first: its GL context sets up Mesa for the process (its
+    LP_NUM_THREADS, sim.render._shared_gl_context), so every row renders as the task scenes do."""
     made = {}
-    for key in {setting[:4] for setting in SETTINGS}:
+    for key in sorted({setting[:4] for setting in SETTINGS}, key=lambda key: key != PROJECT):
         quality = model.vis.quality
         quality.offsamples, quality.shadowsize, quality.numslices, quality.numstacks = key
         made[key] = OffscreenRenderer(model, SIZE) if key == PROJECT else mujoco.Renderer(model, SIZE, SIZE)

@@ -41,11 +41,17 @@ def _import_triton_first() -> None:
 def _shared_gl_context():
     """The process's GL context, made current: every renderer draws on it (each has its own MjrContext and
     framebuffer). A fresh context made a renderer cost 150-200 ms in llvmpipe and its first frame 30 ms; on the
-    shared one, 10-20 ms and 4 ms, and every trial's new scene needs a new renderer."""
+    shared one, 10-20 ms and 4 ms, and every trial's new scene needs a new renderer.
+
+    Mesa's llvmpipe rasterises in the calling thread (LP_NUM_THREADS=0, read when the process's first context is
+    made) unless LP_NUM_THREADS is set: handing a frame to its threads cost more than it saved, 96 px frames took
+    3.3-4.5 ms of wall and CPU time with them and 2.7-2.8 ms without, and workers fill every core anyway (480 px:
+    15 ms of CPU time without against 18 with, though 15 ms of wall time against 11). The images are the same."""
     from mujoco import gl_context
 
     if gl_context.GLContext is None:
         raise RuntimeError(f"MuJoCo has no GL backend (MUJOCO_GL={os.environ.get('MUJOCO_GL')})")
+    os.environ.setdefault("LP_NUM_THREADS", "0")
     _import_triton_first()
     context = gl_context.GLContext(64, 64)  # a window's size: MuJoCo draws into its own offscreen framebuffers
     context.make_current()
