@@ -97,7 +97,7 @@ class TaskEnv:
         self._renderer: OffscreenRenderer | None = None
         self.reset(protocol(task, 0, variant)[0])
 
-    def reset(self, spec: TrialSpec) -> dict:
+    def reset(self, spec: TrialSpec) -> Observation:
         """Build, place and settle the trial's initial state (the same for the same spec); the observation."""
         if (spec.task, spec.variant) != (self.task.name, self.variant):
             raise InputError(f"trial {spec} is not for this env ({self.task.name!r}, variant {self.variant!r})")
@@ -129,7 +129,7 @@ class TaskEnv:
         camera = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_CAMERA, "main")
         self.model.cam_pos[camera], self.model.cam_quat[camera] = camera_pose(tuple(self.camera_shift))
 
-    def step(self, native) -> dict:
+    def step(self, native) -> Observation:
         """One control step: drive the hand to ``native`` over the physics steps (its targets ramped from the last
         command, HandModel.drive), update the task's monitor; the observation."""
         self.hand.drive(self.model, self.data, native, self.substeps)

@@ -21,11 +21,14 @@ COMMAND_UPDATES = 10
 
 
 @functools.cache
-def _update_counts(steps: int) -> tuple[int, ...]:
-    """The physics steps between target updates: ``steps`` in min(COMMAND_UPDATES, steps) parts as even as can
-    be, the longer ones first."""
+def _update_schedule(steps: int) -> tuple[tuple[int, ...], np.ndarray]:
+    """The physics steps between target updates, ``steps`` in min(COMMAND_UPDATES, steps) parts as even as can
+    be (the longer ones first), and the fraction of the ramp done after each (read-only)."""
     parts = min(COMMAND_UPDATES, steps)
-    return tuple(steps // parts + (k < steps % parts) for k in range(parts))
+    counts = tuple(steps // parts + (k < steps % parts) for k in range(parts))
+    fractions = np.cumsum(counts) / steps
+    fractions.flags.writeable = False
+    return counts, fractions
 
 
 class HandModel:
@@ -105,8 +108,8 @@ class HandModel:
         set-points (one control step of TaskEnv)."""
         start = self.targets(data)
         self.command(data, native)
-        counts = _update_counts(steps)
-        ramp = self.ramp(start, self.targets(data), np.cumsum(counts) / steps)
+        counts, fractions = _update_schedule(steps)
+        ramp = self.ramp(start, self.targets(data), fractions)
         for count, position, quat, controls in zip(counts, *ramp, strict=True):
             data.mocap_pos[self.mocap], data.mocap_quat[self.mocap], data.ctrl[self.ctrl] = position, quat, controls
             mujoco.mj_step(model, data, nstep=count)
