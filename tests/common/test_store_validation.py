@@ -39,7 +39,7 @@ def _attr(key, value):
 
 CORRUPTIONS = {
     "format": (_attr("format", "zarr"), r"attribute format is 'zarr', expected 'jaas-store'"),
-    "version": (_attr("version", 2), r"attribute version is 2, expected 1"),
+    "version": (_attr("version", 3), r"attribute version is 3, expected one of \(1, 2\)"),
     "jaas_version": (_attr("jaas_version", 9), r"attribute jaas_version is 9, expected 1"),
     "fps": (_attr("fps", -1), r"attribute fps is -1, expected a positive number"),
     "frame": (_attr("frame", "robot"), r"attribute frame is 'robot', expected one of"),

@@ -15,6 +15,7 @@ from advdex_common.cli import emit, note, paths_from_args_or_stdin, run_cli, std
 from advdex_common.errors import InputError
 from advdex_eval.demos import demos_command
 from advdex_eval.predict import predict_command
+from advdex_eval.replay import replay_command
 
 EMBODIMENTS = ("dexh13", "mano", "gripper")
 PHYSICS_HZ = 500.0
@@ -43,7 +44,7 @@ def _default_out(label: str, embodiment: str, seed: int, shard: str | None) -> P
     return Path("eval") / f"{stem}-{embodiment}-seed{seed}{part}"
 
 
-def _report(summary: dict, path: Path, *, as_json: bool, markdown: Path | None, quiet: bool) -> None:
+def report(summary: dict, path: Path, *, as_json: bool, markdown: Path | None, quiet: bool) -> None:
     from advdex_common.files import write_text
     from advdex_eval.runner.results import markdown_table, rich_table
 
@@ -124,7 +125,7 @@ def trials(
     if outcome.interrupted:
         note(f"interrupted: {outcome.summary['n_done']} of {len(mine)} trials written to {outcome.path}")
         raise typer.Exit(130)
-    _report(outcome.summary, outcome.path, as_json=as_json, markdown=markdown, quiet=quiet)
+    report(outcome.summary, outcome.path, as_json=as_json, markdown=markdown, quiet=quiet)
 
 
 @app.command()
@@ -147,13 +148,16 @@ def merge(
     path = r.write_text(out / r.SUMMARY, json.dumps(summary, indent=2) + "\n")
     for warning in warnings:
         note(warning, quiet=quiet)
-    _report(summary, path, as_json=as_json, markdown=markdown, quiet=quiet)
+    report(summary, path, as_json=as_json, markdown=markdown, quiet=quiet)
 
 
 app.command("predict")(predict_command)  # advdex_eval/predict.py: a checkpoint's chunks over a store
 
 
 app.command("demos")(demos_command)  # advdex_eval/demos.py: simulated demonstrations -> native .npz
+
+
+app.command("replay")(replay_command)  # advdex_eval/replay.py: a store's actions from its own initial states
 
 
 def main() -> None:

@@ -164,6 +164,7 @@ class Recorder:
     def begin(self, trial) -> None:
         self.trial, self.env = trial, None
         self.native, self.image, self.object_pose, self.tactile, self.time = [], [], [], [], []
+        self.commands: list[np.ndarray] = []
 
     def __call__(self, env) -> None:
         if self.env is None:
@@ -171,6 +172,8 @@ class Recorder:
             self.points, self.body = env.task.target_points(env.info)
             self.camera = camera_world_pose(env.model, env.data)
             self.human = env.embodiment_name == "mano"
+        if env.command is not None:  # the command that led to this moment, from the state before it
+            self.commands.append(env.command)
         self.native.append(env.hand.read_native(env.data))
         self.image.append(self.images(env))
         self.object_pose.append(env.object_pose(self.body))
@@ -207,6 +210,9 @@ class Recorder:
             out |= {k: (v if k == "valid" else v.astype(np.float32)) for k, v in labels.items()}
         else:
             out["qpos"] = native.astype(np.float32)
+            if self.commands:  # action[t] = the command given at frame t; the last frame repeats the one before
+                commands = np.stack([*self.commands, self.commands[-1]])
+                out["action"] = commands.astype(np.float32)
         out |= {
             "side": np.array("right"),
             "fps": np.array(self.fps),

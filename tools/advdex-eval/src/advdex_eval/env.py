@@ -118,6 +118,7 @@ class TaskEnv:
         if self.camera_jitter is not None:
             self._jitter_camera(spec.seed)
         self.info = self.task.reset(self.model, self.data, rng, spec.region)
+        self.command: np.ndarray | None = None  # the last native command of step(); none since the reset
         self.instruction = self.task.instruction(self.info)
         return self.observation()
 
@@ -132,6 +133,7 @@ class TaskEnv:
     def step(self, native) -> Observation:
         """One control step: drive the hand to ``native`` over the physics steps (its targets ramped from the last
         command, HandModel.drive), update the task's monitor; the observation."""
+        self.command = np.array(native, np.float64)  # what the hand was told (demos record it as the action)
         self.hand.drive(self.model, self.data, native, self.substeps)
         self.task.update(self.model, self.data, self.info)
         return self.observation()

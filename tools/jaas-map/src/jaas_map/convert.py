@@ -93,6 +93,10 @@ def to_episode(source: SourceEpisode, options: ConvertOptions, n_points: int | N
     if source.valid is not None:
         mask[~source.valid] = False  # a frame without labels observes no slot
     task = options.task or source.task or "default"
+    action = action_mask = None
+    if source.action is not None:
+        action, action_mask = source.embodiment.to_jaas(source.action, source.hands)
+        action_mask = np.broadcast_to(action_mask, action.shape).copy()
     points = source.object_points
     if points is not None and n_points is not None and len(points) != n_points:
         rng = np.random.default_rng(0)
@@ -108,6 +112,9 @@ def to_episode(source: SourceEpisode, options: ConvertOptions, n_points: int | N
         tactile=source.tactile,
         object_points=points,
         object_pose=source.object_pose,
+        action=action,
+        action_mask=action_mask,
+        origin=source.origin or source.path,
     )
 
 

@@ -39,6 +39,7 @@ def summarize(store: JaasStore) -> dict:
         "tactile": int(store.arrays.tactile.shape[1]) if store.has_tactile else None,
         "object_points": list(store.arrays.object_points.shape[1:]) if store.has_object_points else None,
         "object_pose": store.has_object_pose,
+        "actions": "commanded" if store.has_actions else "next states",
         "native_dim": int(store.arrays.native.shape[1]),
         "episode_embodiments": dict(Counter(store.episode_embodiments)),
         "mask_coverage": {name: float(c) for name, c in zip(jaas.SLOT_NAMES, coverage, strict=True)},
@@ -83,6 +84,7 @@ def overview_table(summary: dict) -> Table:
         ("tactile", str(summary["tactile"]) if summary["tactile"] else "none"),
         ("object points", "x".join(map(str, summary["object_points"])) if summary["object_points"] else "none"),
         ("object pose", "yes" if summary["object_pose"] else "no"),
+        ("actions", summary["actions"]),
     ]
     for key, value in rows:
         table.add_row(key, value)

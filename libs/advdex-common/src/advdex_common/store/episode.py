@@ -24,6 +24,9 @@ class Episode:
     tactile: np.ndarray | None = None  # (T, K) float32
     object_points: np.ndarray | None = None  # (P, 3) float32, metres
     object_pose: np.ndarray | None = None  # (T, 7) float32: position + quaternion w-first
+    action: np.ndarray | None = None  # (T, 108) float32: the command given at each frame (robots), JAAS
+    action_mask: np.ndarray | None = None  # (T, 108) bool, given with ``action``
+    origin: str = ""  # where the episode came from (docs/store.md): an input file or a simulator state
 
     def __len__(self) -> int:
         return len(self.jaas)
@@ -33,7 +36,7 @@ def validate_episode(episode: Episode, where: str, tails: dict[str, tuple[int, .
     """Check an episode and return its arrays cast to the store dtypes, keyed by field name (absent optional
     arrays left out). ``tails`` maps field name to the trailing shape fixed by the first episode, which also
     fixes which optional arrays every episode has; it is empty while validating the first episode."""
-    for key in ("domain", "task", "instruction"):
+    for key in ("domain", "task", "instruction", "origin"):
         if not isinstance(getattr(episode, key), str):
             raise InputError(f"{where}: {key} must be a string, got {type(getattr(episode, key)).__name__}")
     if not episode.domain:
@@ -42,6 +45,8 @@ def validate_episode(episode: Episode, where: str, tails: dict[str, tuple[int, .
     if jaas.ndim != 2 or len(jaas) == 0:
         raise InputError(f"{where}: jaas has shape {jaas.shape}, expected (T, 108) with T >= 1")
     n_frames = len(jaas)
+    if (episode.action is None) != (episode.action_mask is None):
+        raise InputError(f"{where}: action and action_mask must be given together, got only one of them")
     out = {}
     for field in (*FRAME_FIELDS, OBJECT_POINTS):
         value = getattr(episode, field.name)

@@ -14,7 +14,8 @@ from zarr.codecs import BloscCodec, ZstdCodec
 from advdex_common.jaas import JAAS_DIM
 
 STORE_FORMAT = "jaas-store"
-STORE_VERSION = 1
+STORE_VERSION = 2  # 2 added data/action + data/action_mask (the commanded actions)
+READABLE_VERSIONS = (1, 2)  # a version 1 store reads as one without commanded actions
 FRAMES = ("world", "camera")
 MIXED = "mixed"  # the embodiment attribute of a store merged from several embodiments
 
@@ -46,7 +47,10 @@ FRAME_FIELDS = (
     Field("image", "data/image", np.uint8, (None, None, 3), False),
     Field("tactile", "data/tactile", np.float32, (None,), False),
     Field("object_pose", "data/object_pose", np.float32, (7,), False),
+    Field("action", "data/action", np.float32, (JAAS_DIM,), False),
+    Field("action_mask", "data/action_mask", np.bool_, (JAAS_DIM,), False),
 )
+ACTION_FIELDS = ("action", "action_mask")  # present together, from version 2 on
 OBJECT_POINTS = Field("object_points", "meta/object_points", np.float32, (None, 3), False, per_frame=False)
 EPISODE_ENDS = "meta/episode_ends"
 EPISODE_STRINGS = {
@@ -54,4 +58,7 @@ EPISODE_STRINGS = {
     "task": "meta/episode_task",
     "instruction": "meta/episode_instruction",
 }
+# where each episode came from: its input file, or the simulator's initial state ("advdex-eval:task=...,variant=
+# ...,region=...,seed=..."), which ``advdex-eval replay`` resets to; from version 2 on
+EPISODE_ORIGIN = "meta/episode_origin"
 EPISODE_EMBODIMENT = "meta/episode_embodiment"  # only in mixed stores, with the ``native_dims`` attribute

@@ -10,7 +10,7 @@ from advdex_common.store.layout import MIXED
 from advdex_common.store.reader import JaasStore, open_store
 from advdex_common.store.writer import StoreWriter
 
-_SAME = ("jaas_version", "version", "fps", "frame")
+_SAME = ("jaas_version", "fps", "frame")
 _OPTIONAL = ("has_images", "has_tactile", "has_object_points", "has_object_pose")
 
 
@@ -19,8 +19,10 @@ def merge_stores(
 ) -> str:
     """Concatenate the episodes of ``urls`` into a new store at ``out`` (atomically) and return its url.
 
-    The inputs must agree on JAAS and store version, fps, frame and which optional arrays they have; with
-    ``drop_partial`` an optional array that only some inputs have is left out of the result instead. The
+    The inputs must agree on JAAS version, fps, frame and which optional arrays they have; with
+    ``drop_partial`` an optional array that only some inputs have is left out of the result instead. Commanded
+    actions are the exception: when some inputs record them, the others' episodes get their next states as
+    actions (what a window reads there anyway), so robot commands survive a merge with human data. The
     result keeps their embodiment when they share one; otherwise it is "mixed": ``data/native`` is zero-padded
     to the widest native vector, ``meta/episode_embodiment`` names each episode's embodiment and the
     ``native_dims`` attribute its native width. Stats are recomputed from the merged data.
@@ -45,6 +47,7 @@ def merge_stores(
             "all inputs or none (pass --drop-partial to leave such arrays out of the merged store)"
         )
     dropped = {flag.removeprefix("has_").replace("images", "image") for flag in partial}
+    with_actions = any(store.has_actions for store in stores)
     native_dims = _native_dims(stores)
     embodiment = first.embodiment if len(native_dims) == 1 and first.embodiment != MIXED else MIXED
     width = max(native_dims.values())
@@ -55,7 +58,7 @@ def merge_stores(
         if embodiment == MIXED:
             writer._declare_mixed(native_dims)
         for store in stores:
-            _copy_episodes(store, writer, width, dropped)
+            _copy_episodes(store, writer, width, dropped, with_actions)
     return writer.url
 
 
@@ -73,9 +76,9 @@ def _native_dims(stores: list[JaasStore]) -> dict[str, int]:
     return dims
 
 
-def _copy_episodes(store: JaasStore, writer: StoreWriter, width: int, dropped: set[str]) -> None:
-    """Append every episode of ``store`` but its ``dropped`` optional arrays: low-dim arrays read whole once,
-    images episode by episode."""
+def _copy_episodes(store: JaasStore, writer: StoreWriter, width: int, dropped: set[str], with_actions: bool) -> None:
+    """Append every episode of ``store`` but its ``dropped`` optional arrays (and its actions, recorded or next
+    states, ``with_actions``): low-dim arrays read whole once, images episode by episode."""
     low = {
         name: store.load(name)
         for name in ("jaas", "jaas_mask", "native", "tactile", "object_pose")
@@ -83,6 +86,7 @@ def _copy_episodes(store: JaasStore, writer: StoreWriter, width: int, dropped: s
     }
     points = store.arrays.object_points[:] if store.has_object_points and "object_points" not in dropped else None
     images = store.has_images and "image" not in dropped
+    action, action_mask = store.actions() if with_actions else (None, None)
     for e in range(store.n_episodes):
         rows = store.episode_slice(e)
         native = low["native"][rows]
@@ -90,11 +94,13 @@ def _copy_episodes(store: JaasStore, writer: StoreWriter, width: int, dropped: s
             native = np.pad(native, ((0, 0), (0, width - native.shape[1])))
         writer.add(Episode(
             jaas=low["jaas"][rows], jaas_mask=low["jaas_mask"][rows], native=native,
-            domain=store.domains[e], task=store.tasks[e], instruction=store.instructions[e],
+            domain=store.domains[e], task=store.tasks[e], instruction=store.instructions[e], origin=store.origins[e],
             image=store.arrays.image[rows] if images else None,
             tactile=low["tactile"][rows] if "tactile" in low else None,
             object_points=points[e] if points is not None else None,
             object_pose=low["object_pose"][rows] if "object_pose" in low else None,
+            action=action[rows] if with_actions else None,
+            action_mask=action_mask[rows] if with_actions else None,
         ))  # fmt: skip
         if writer._episode_embodiments is not None:
             writer._episode_embodiments.append(store.episode_embodiments[e])

@@ -9,17 +9,19 @@ import zarr
 
 from advdex_common.errors import InputError
 from advdex_common.jaas import JAAS_VERSION, SLOT_NAMES
+from advdex_common.store.actions import next_state_actions
 from advdex_common.store.episode import Episode
 from advdex_common.store.layout import (
     EPISODE_EMBODIMENT,
+    EPISODE_ORIGIN,
     EPISODE_ENDS,
     EPISODE_STRINGS,
     FRAME_FIELDS,
     FRAMES,
     MIXED,
     OBJECT_POINTS,
+    READABLE_VERSIONS,
     STORE_FORMAT,
-    STORE_VERSION,
     Field,
 )
 from advdex_common.store.location import open_group_readonly
@@ -37,6 +39,8 @@ class StoreArrays:
     tactile: zarr.Array | None = None
     object_pose: zarr.Array | None = None
     object_points: zarr.Array | None = None
+    action: zarr.Array | None = None
+    action_mask: zarr.Array | None = None
 
 
 class JaasStore:
@@ -49,6 +53,7 @@ class JaasStore:
         self.episode_ends = episode_ends
         self.domains, self.tasks, self.instructions = labels["domain"], labels["task"], labels["instruction"]
         self.episode_embodiments: list[str] = labels["embodiment"]
+        self.origins: list[str] = labels["origin"]  # "" where unknown (version 1 stores)
         self._group = group
         self._loaded: dict[str, np.ndarray] = {}
 
@@ -62,6 +67,7 @@ class JaasStore:
     has_tactile = property(lambda self: self.arrays.tactile is not None)
     has_object_points = property(lambda self: self.arrays.object_points is not None)
     has_object_pose = property(lambda self: self.arrays.object_pose is not None)
+    has_actions = property(lambda self: self.arrays.action is not None)  # commanded actions recorded
 
     def __repr__(self) -> str:
         return f"JaasStore({self.url!r}, {self.n_episodes} episodes, {self.n_frames} frames, {self.embodiment})"
@@ -82,6 +88,17 @@ class JaasStore:
             self._loaded[name] = array[:]
         return self._loaded[name]
 
+    def actions(self) -> tuple[np.ndarray, np.ndarray]:
+        """(action, action_mask) (N, 108) of every frame in memory, read once: the recorded commands, or the next
+        observed states where the store has none (docs/store.md, "Actions")."""
+        if "actions" not in self._loaded:
+            if self.has_actions:
+                self._loaded["actions"] = (self.load("action"), self.load("action_mask"))
+            else:
+                jaas, mask = self.load("jaas"), self.load("jaas_mask")
+                self._loaded["actions"] = next_state_actions(jaas, mask, self.episode_ends)
+        return self._loaded["actions"]
+
     def episode(self, e: int) -> Episode:
         """Read one episode (only its rows of each array)."""
         rows = self.episode_slice(e)
@@ -91,11 +108,13 @@ class JaasStore:
             native = native[:, : self.attrs["native_dims"][self.episode_embodiments[e]]]
         return Episode(
             jaas=a.jaas[rows], jaas_mask=a.jaas_mask[rows], native=native,
-            domain=self.domains[e], task=self.tasks[e], instruction=self.instructions[e],
+            domain=self.domains[e], task=self.tasks[e], instruction=self.instructions[e], origin=self.origins[e],
             image=a.image[rows] if a.image is not None else None,
             tactile=a.tactile[rows] if a.tactile is not None else None,
             object_points=a.object_points[e] if a.object_points is not None else None,
             object_pose=a.object_pose[rows] if a.object_pose is not None else None,
+            action=a.action[rows] if a.action is not None else None,
+            action_mask=a.action_mask[rows] if a.action_mask is not None else None,
         )  # fmt: skip
 
     def close(self) -> None:
@@ -120,7 +139,11 @@ def open_store(url: str) -> JaasStore:
     n_frames, n_episodes = (int(ends[-1]) if len(ends) else 0), len(ends)
     arrays = {f.name: _field(url, group, f, n_frames if f.per_frame else n_episodes) for f in FRAME_FIELDS}
     arrays[OBJECT_POINTS.name] = _field(url, group, OBJECT_POINTS, n_episodes)
+    if (arrays["action"] is None) != (arrays["action_mask"] is None):
+        have, lack = ("data/action", "data/action_mask") if arrays["action_mask"] is None else ("data/action_mask", "data/action")
+        raise InputError(f"{url}: {have} is present but {lack} is missing; they come together")
     labels = {key: _labels(url, group, path, n_episodes, True) for key, path in EPISODE_STRINGS.items()}
+    labels["origin"] = _labels(url, group, EPISODE_ORIGIN, n_episodes, False) or [""] * n_episodes
     mixed = group.attrs["embodiment"] == MIXED
     labels["embodiment"] = (
         _labels(url, group, EPISODE_EMBODIMENT, n_episodes, mixed) or [group.attrs["embodiment"]] * n_episodes
@@ -131,10 +154,12 @@ def open_store(url: str) -> JaasStore:
 
 
 def _check_attrs(url: str, attrs: dict) -> None:
-    expected = {"format": STORE_FORMAT, "version": STORE_VERSION, "jaas_version": JAAS_VERSION}
+    expected = {"format": STORE_FORMAT, "jaas_version": JAAS_VERSION}
     for key, value in expected.items():
         if attrs.get(key) != value:
             raise InputError(f"{url}: attribute {key} is {attrs.get(key)!r}, expected {value!r}")
+    if attrs.get("version") not in READABLE_VERSIONS:
+        raise InputError(f"{url}: attribute version is {attrs.get('version')!r}, expected one of {READABLE_VERSIONS}")
     if not isinstance(attrs.get("embodiment"), str) or not attrs["embodiment"]:
         raise InputError(f"{url}: attribute embodiment is {attrs.get('embodiment')!r}, expected a non-empty string")
     fps = attrs.get("fps")

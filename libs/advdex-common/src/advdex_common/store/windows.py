@@ -24,8 +24,10 @@ def split_episodes(n_episodes: int, val_fraction: float, seed: int) -> tuple[np.
 class WindowDataset:
     """One item per frame t of every episode in the split (a torch Dataset: ``__len__`` / ``__getitem__``).
 
-    Item: ``state`` / ``state_mask`` (108,) = jaas[t]; ``action`` / ``action_mask`` (H, 108) = jaas[t+1 : t+1+H]
-    inside the episode, the episode's last frame repeated past its end, ``is_pad`` (H,) True where repeated;
+    Item: ``state`` / ``state_mask`` (108,) = jaas[t]; ``action`` / ``action_mask`` (H, 108) = the actions of
+    frames t .. t+H-1 (``JaasStore.actions``: the commands where recorded, else the next states, so jaas[t+1 ..
+    t+H]) inside the episode, the last frame's repeated past its end; ``is_pad`` (H,) True from the last frame on
+    (no command follows it);
     ``image`` (H, W, 3) uint8 of frame t (if ``images`` and the store has them); ``tactile`` (K,) if present;
     ``instruction``, ``domain``, ``task``; ``episode`` and ``frame`` (t, within the episode).
     Low-dim arrays are held in memory (once per store); each image is read on its own, one chunk.
@@ -54,6 +56,7 @@ class WindowDataset:
         self._lengths = ends - self._starts
         self._offsets = np.concatenate([[0], np.cumsum(self._lengths[self.episodes])]).astype(np.int64)
         self._jaas, self._mask = self.store.load("jaas"), self.store.load("jaas_mask")
+        self._action, self._action_mask = self.store.actions()
         self._tactile = self.store.load("tactile") if self.store.has_tactile else None
 
     def __len__(self) -> int:
@@ -74,14 +77,14 @@ class WindowDataset:
         if not 0 <= t < length:
             raise IndexError(f"frame {t} out of range: episode {episode} has {length} frames")
         start = int(self._starts[episode])
-        future = np.arange(t + 1, t + 1 + self.horizon)
-        rows = start + np.minimum(future, length - 1)
+        steps = np.arange(t, t + self.horizon)
+        rows = start + np.minimum(steps, length - 1)
         item = {
             "state": self._jaas[start + t],
             "state_mask": self._mask[start + t],
-            "action": self._jaas[rows],
-            "action_mask": self._mask[rows],
-            "is_pad": future >= length,
+            "action": self._action[rows],
+            "action_mask": self._action_mask[rows],
+            "is_pad": steps >= length - 1,
             "instruction": self.store.instructions[episode],
             "domain": self.store.domains[episode],
             "task": self.store.tasks[episode],

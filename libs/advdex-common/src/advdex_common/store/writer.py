@@ -17,6 +17,7 @@ from advdex_common.jaas import JAAS_DIM, JAAS_VERSION, SLOT_NAMES
 from advdex_common.store.episode import Episode, tails_of, validate_episode
 from advdex_common.store.layout import (
     EPISODE_EMBODIMENT,
+    EPISODE_ORIGIN,
     EPISODE_ENDS,
     EPISODE_STRINGS,
     FRAME_FIELDS,
@@ -135,6 +136,7 @@ class StoreWriter:
         self._stats = MaskedStats(JAAS_DIM)
         self._ends: list[int] = []
         self._labels: dict[str, list[str]] = {key: [] for key in EPISODE_STRINGS}
+        self._origins: list[str] = []
         self._object_points: list[np.ndarray] = []
         self._closed = False
         self._episode_embodiments: list[str] | None = None  # only in mixed stores, see _declare_mixed
@@ -161,6 +163,7 @@ class StoreWriter:
         self._ends.append((self._ends[-1] if self._ends else 0) + len(arrays["jaas"]))
         for key, labels in self._labels.items():
             labels.append(getattr(episode, key))
+        self._origins.append(episode.origin)
         if "object_points" in arrays:
             self._object_points.append(arrays["object_points"])
 
@@ -217,6 +220,7 @@ class StoreWriter:
         ends = self._root.create_array(EPISODE_ENDS, shape=(n_episodes,), dtype=np.int64, chunks=(chunk,))
         ends[:] = np.asarray(self._ends, np.int64)
         labels = {EPISODE_STRINGS[key]: values for key, values in self._labels.items()}
+        labels[EPISODE_ORIGIN] = self._origins
         if self._episode_embodiments is not None:
             labels[EPISODE_EMBODIMENT] = self._episode_embodiments
         for path, values in labels.items():

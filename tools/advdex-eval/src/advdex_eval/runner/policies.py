@@ -16,6 +16,7 @@ import numpy as np
 
 from advdex_common import jaas
 from advdex_common.errors import InputError
+from advdex_common.store.origin import SimOrigin
 from advdex_common.rotations import axis_angle_to_matrix, matrix_to_r6d, r6d_to_matrix
 from advdex_eval.runner.registry import PolicyContext
 
@@ -68,9 +69,12 @@ class RandomPolicy:
 
 
 class ReplayPolicy:
-    """Plays a demonstration of a JAAS store back, open loop: at time t the chunk is the episode's frames at
-    t + dt, t + 2 dt, ... (dt = 1 / control rate), its last frame held past the end. The episode is one of the
-    store's episodes of the trial's task, picked by the trial's seed. Needs a store in the world frame."""
+    """Plays a demonstration of a JAAS store back, open loop: at time t the chunk is the episode's actions
+    (``JaasStore.actions``: the recorded commands, else the next states) of the frames at t, t + dt, ...
+    (dt = 1 / control rate), its last frame's held past the end. The episode is the store's episode that starts
+    from the trial's own initial state when the store records one (``meta/episode_origin``, as ``advdex-eval
+    replay`` runs it), else one of the store's episodes of the trial's task, picked by the trial's seed. Needs
+    a store in the world frame."""
 
     horizon = 16
     needs_image = False
@@ -86,19 +90,27 @@ class ReplayPolicy:
         if missing:
             raise InputError(f"{url}: no episode of task {', '.join(missing)} to replay; the store has "
                              f"{', '.join(sorted(set(self.store.tasks))) or 'no episodes'}")  # fmt: skip
+        self.by_origin = {SimOrigin.parse(o): e for e, o in enumerate(self.store.origins) if SimOrigin.parse(o)}
         self.dt = 1.0 / context.control_hz
         self.rng = np.random.default_rng(context.seed)
-        self.jaas = self.mask = None
+        self.own: int | None = None  # the episode of the trial's initial state, set by bind_env
+        self.action = self.mask = None
 
     def reseed(self, seed: int) -> None:
         self.rng = np.random.default_rng(seed)
 
+    def bind_env(self, env) -> None:
+        spec = env.spec
+        self.own = self.by_origin.get(SimOrigin(spec.task, spec.variant, int(spec.region), int(spec.seed)))
+
     def reset(self, task: str, instruction: str) -> None:
         choices = self.episodes[task]
-        rows = self.store.episode_slice(choices[int(self.rng.integers(len(choices)))])
-        self.jaas, self.mask = self.store.arrays.jaas[rows], self.store.arrays.jaas_mask[rows]
+        episode = self.own if self.own is not None else choices[int(self.rng.integers(len(choices)))]
+        rows = self.store.episode_slice(episode)
+        action, mask = self.store.actions()
+        self.action, self.mask = action[rows], mask[rows]
 
     def act(self, observation: Mapping) -> tuple[np.ndarray, np.ndarray]:
-        times = float(observation["time"]) + self.dt * np.arange(1, self.horizon + 1)
-        frames = np.clip(np.rint(times * self.store.fps).astype(int), 0, len(self.jaas) - 1)
-        return self.jaas[frames].astype(np.float32), self.mask[frames]
+        times = float(observation["time"]) + self.dt * np.arange(self.horizon)
+        frames = np.clip(np.rint(times * self.store.fps).astype(int), 0, len(self.action) - 1)
+        return self.action[frames].astype(np.float32), self.mask[frames]

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from advdex_common.errors import InputError
+from advdex_common.store.origin import SimOrigin
 
 TWO_PI = 2 * np.pi
 
@@ -94,6 +95,19 @@ def check_array(path: str, key: str, value: np.ndarray, trailing: tuple[int, ...
     return value
 
 
+SIM_ORIGIN_KEYS = ("task", "variant", "region", "episode_seed")  # what advdex-eval demos writes of its reset
+
+
+def sim_origin(npz: NpzInput) -> str | None:
+    """``advdex-eval:task=T,variant=V,region=R,seed=S``: the simulated initial state of a demonstration that
+    ``advdex-eval demos`` recorded (``advdex-eval replay`` resets to it); None for other files."""
+    if not all(npz.has(key) for key in SIM_ORIGIN_KEYS):
+        return None
+    npz.number("episode_seed")  # checks it is one number
+    seed = int(npz.arrays["episode_seed"].reshape(()).item())  # exactly (through a float, seeds past 2**53 round)
+    return str(SimOrigin(npz.text("task"), npz.text("variant"), int(npz.number("region")), seed))
+
+
 def read_streams(npz: NpzInput, frames: int) -> dict:
     """The optional keys every native ``.npz`` may carry: images, tactile, object points and pose, per-frame
     validity, text (instruction, task, domain) and fps."""
@@ -103,6 +117,7 @@ def read_streams(npz: NpzInput, frames: int) -> dict:
         "task": npz.text("task"),
         "fps": npz.number("fps"),
         "domain": npz.text("domain"),
+        "origin": sim_origin(npz),
     }
     if out["domain"] is not None and not out["domain"].strip():
         raise InputError(f"{path}: 'domain' is empty, expected a label such as 'human_glove' or 'dexh13'")

@@ -26,3 +26,5 @@ class SourceEpisode:
     object_pose: np.ndarray | None = None  # (T, 7) position + quaternion w-first
     valid: np.ndarray | None = None  # (T,) bool: False = the frame's labels are missing (its JAAS mask all False)
     domain: str | None = None  # the episode's domain label, when the file names one
+    origin: str | None = None  # a simulator state the episode starts from (advdex-eval demos); else ``path``
+    action: np.ndarray | None = None  # (T, 2D) the native command given at each frame, like ``native`` (robots)
