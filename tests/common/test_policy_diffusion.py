@@ -45,7 +45,7 @@ def test_ddim_with_an_oracle_recovers_x0_exactly(steps):
         a = ABAR[t].view(-1, 1, 1)
         return (x - a.sqrt() * x0) / (1 - a).sqrt()
 
-    out = ddim_sample(oracle, torch.randn(4, 16, 108), ABAR, steps, clip=0.0)
+    out = ddim_sample(oracle, torch.randn(4, 16, 108), ABAR, steps, clip=0.0, prediction="eps")
     torch.testing.assert_close(out, x0, atol=1e-4, rtol=0)
 
 
@@ -58,7 +58,7 @@ def test_ddim_maps_noise_to_gaussian_data(steps, tol):
         a = ABAR[t].view(-1, 1)
         return (1 - a).sqrt() * (x - a.sqrt() * MU) / (a * SIGMA**2 + 1 - a)
 
-    out = ddim_sample(eps, torch.randn(20000, 1, generator=torch.Generator().manual_seed(0)), ABAR, steps)
+    out = ddim_sample(eps, torch.randn(20000, 1, generator=torch.Generator().manual_seed(0)), ABAR, steps, prediction="eps")
     assert out.mean().item() == pytest.approx(MU, abs=tol)
     assert out.std().item() == pytest.approx(SIGMA, abs=tol)
 
@@ -81,7 +81,7 @@ def test_euler_flow_maps_noise_to_gaussian_data(steps, tol):
 def test_noising_and_training_targets():
     x0, noise = torch.randn(8, 4, 3), torch.randn(8, 4, 3)
     t = torch.arange(8) * 12
-    x_t, target = ddpm_noising(x0, noise, t, ABAR)
+    x_t, target = ddpm_noising(x0, noise, t, ABAR, prediction="eps")
     a = ABAR[t].view(-1, 1, 1)
     torch.testing.assert_close(x_t, a.sqrt() * x0 + (1 - a).sqrt() * noise)
     assert target is noise
@@ -90,3 +90,30 @@ def test_noising_and_training_targets():
     x_t, velocity = flow_noising(x0, noise, torch.ones(8))
     torch.testing.assert_close(x_t, noise)
     torch.testing.assert_close(velocity, noise - x0)
+
+
+@pytest.mark.parametrize("prediction", ["x0", "eps"])
+@pytest.mark.parametrize("clip", [0.0, 1.0])
+def test_ddim_matches_diffusers_ddim_scheduler(prediction, clip):
+    """Our DDIM and diffusers' DDIMScheduler (the reference implementation) on the same model outputs: the
+    same cosine schedule, "leading" 10 of 100 steps, eta 0, abar = 1 after the last step, x0 clipped."""
+    from diffusers import DDIMScheduler
+
+    scheduler = DDIMScheduler(num_train_timesteps=100, beta_schedule="squaredcos_cap_v2", clip_sample=clip > 0,
+                              clip_sample_range=clip or 1.0, set_alpha_to_one=True, steps_offset=0,
+                              prediction_type="sample" if prediction == "x0" else "epsilon",
+                              timestep_spacing="leading")  # fmt: skip
+    torch.testing.assert_close(scheduler.alphas_cumprod, ABAR, atol=1e-6, rtol=0)
+    scheduler.set_timesteps(10)
+    weights = torch.randn(3, 3, generator=torch.Generator().manual_seed(1))
+
+    def model(x, t):  # any deterministic function of (x, t) will do
+        return torch.tanh(x @ weights) * (1 + t.view(-1, 1, 1) / 100)
+
+    x = torch.randn(2, 5, 3, generator=torch.Generator().manual_seed(0))
+    ours = ddim_sample(model, x.clone(), ABAR, 10, clip, prediction=prediction)
+    theirs = x.clone()
+    assert scheduler.timesteps.tolist() == ddim_timesteps(100, 10)
+    for t in scheduler.timesteps:
+        theirs = scheduler.step(model(theirs, t.repeat(len(theirs))), t, theirs, eta=0.0).prev_sample
+    torch.testing.assert_close(ours, theirs, atol=1e-5, rtol=1e-5)

@@ -19,8 +19,8 @@ class TrainConfig:
 
     steps: int = 20_000
     batch: int = 64  # global batch: split evenly over the ranks of a distributed run
-    lr: float = 1e-4  # action expert, discriminator and state encoder
-    backbone_lr_scale: float = 0.1  # backbone learning rate = lr * backbone_lr_scale
+    lr: float = 1e-3  # action expert, discriminator and state encoder (docs/policy.md, "What made it learn")
+    backbone_lr_scale: float = 1.0  # backbone learning rate = lr * backbone_lr_scale (the tiny ViT starts random)
     warmup: int = 500  # linear warm-up steps, then cosine decay to 0 at ``steps``
     weight_decay: float = 0.01
     grad_clip: float = 1.0  # max global gradient norm

@@ -9,6 +9,7 @@ from advdex_common.errors import InputError
 BACKBONES = ("tiny", "hf:<dir>")
 ACTION_HEADS = ("dit", "causal")
 OBJECTIVES = ("ddpm", "flow")
+PREDICTIONS = ("x0", "eps")
 
 
 @dataclass
@@ -33,7 +34,9 @@ class PolicyConfig:
     dit_depth: int = 3
     dit_heads: int = 4
     # objective and sampler
-    objective: str = "ddpm"  # "ddpm": noise prediction, DDIM sampling | "flow": flow matching, Euler sampling
+    objective: str = "ddpm"  # "ddpm": DDPM noising, DDIM sampling | "flow": flow matching, Euler sampling
+    # ddpm's target: "x0", the clean chunk (default; docs/policy.md, "Why x0") | "eps", the noise (the paper's)
+    prediction: str = "x0"
     train_timesteps: int = 100
     sample_steps: int = 10
     sample_clip: float = 5.0  # DDIM clips its x0 estimate to +-this many standard deviations; 0 = no clip
@@ -55,7 +58,7 @@ class PolicyConfig:
         """Raise InputError on a setting outside its range, naming it."""
         if self.backbone != "tiny" and not (self.hf_dir or "").strip():
             raise InputError(f"backbone must be one of {BACKBONES}, got {self.backbone!r}")
-        for name, allowed in (("action_head", ACTION_HEADS), ("objective", OBJECTIVES)):
+        for name, allowed in (("action_head", ACTION_HEADS), ("objective", OBJECTIVES), ("prediction", PREDICTIONS)):
             if getattr(self, name) not in allowed:
                 raise InputError(f"{name} must be one of {allowed}, got {getattr(self, name)!r}")
         positive = ("image_size", "patch_size", "vit_dim", "vit_depth", "vit_heads", "text_dim", "horizon")
@@ -90,4 +93,6 @@ class PolicyConfig:
         unknown = sorted(set(data) - known)
         if unknown:
             raise InputError(f"policy config has unknown keys {unknown}; expected some of {sorted(known)}")
+        if "prediction" not in data:  # written before the x0 default: those models predict eps
+            data = {**data, "prediction": "eps"}
         return cls(**data)

@@ -1,8 +1,9 @@
 """The objectives and their samplers, on normalised chunks.
 
 ``ddpm``: x_t = sqrt(abar_t) x0 + sqrt(1 - abar_t) eps with the cosine schedule (Nichol & Dhariwal; diffusers'
-``squaredcos_cap_v2``), t uniform in {0 .. T-1}, the model predicts eps; sampled by DDIM (eta 0, "leading"
-spacing: T = 100, 10 steps -> t = 90, 80, ..., 0, then abar = 1).
+``squaredcos_cap_v2``), t uniform in {0 .. T-1}, the model predicts x0 (diffusers' "sample") or eps
+("epsilon"); sampled by DDIM (eta 0, "leading" spacing: T = 100, 10 steps -> t = 90, 80, ..., 0, then abar = 1),
+step for step as diffusers' DDIMScheduler (tested against it).
 ``flow`` (pi0 / openpi convention): x_t = t eps + (1 - t) x0, t ~ Beta(1.5, 1) * 0.999 + 0.001, the model
 predicts the velocity eps - x0; sampled by Euler steps from t = 1 (noise) to t = 0 (data).
 """
@@ -28,11 +29,11 @@ def cosine_alphas_cumprod(steps: int, s: float = 0.008, max_beta: float = 0.999)
 
 
 def ddpm_noising(
-    x0: torch.Tensor, noise: torch.Tensor, t: torch.Tensor, alphas_cumprod: torch.Tensor
+    x0: torch.Tensor, noise: torch.Tensor, t: torch.Tensor, alphas_cumprod: torch.Tensor, *, prediction: str
 ) -> tuple[torch.Tensor, torch.Tensor]:
-    """(x_t, target eps) for integer steps t (B,)."""
+    """(x_t, target: x0 or eps, as ``prediction``) for integer steps t (B,)."""
     a = alphas_cumprod[t].view(-1, *(1,) * (x0.ndim - 1))
-    return a.sqrt() * x0 + (1 - a).sqrt() * noise, noise
+    return a.sqrt() * x0 + (1 - a).sqrt() * noise, x0 if prediction == "x0" else noise
 
 
 def flow_noising(x0: torch.Tensor, noise: torch.Tensor, t: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -52,15 +53,25 @@ def ddim_timesteps(train_steps: int, steps: int) -> list[int]:
 
 
 def ddim_sample(
-    predict: Predict, x: torch.Tensor, alphas_cumprod: torch.Tensor, steps: int, clip: float = 0.0
+    predict: Predict,
+    x: torch.Tensor,
+    alphas_cumprod: torch.Tensor,
+    steps: int,
+    clip: float = 0.0,
+    *,
+    prediction: str,
 ) -> torch.Tensor:
-    """Deterministic DDIM from the noise x to x0; the x0 estimate is clipped to +-clip when clip > 0."""
+    """Deterministic DDIM from the noise x to x0, the model predicting x0 or eps (``prediction``); the x0
+    estimate is clipped to +-clip when clip > 0 (diffusers' clip_sample, which leaves the eps estimate as is)."""
     timesteps = ddim_timesteps(len(alphas_cumprod), steps)
     for i, t in enumerate(timesteps):
         a = alphas_cumprod[t]
         a_prev = alphas_cumprod[timesteps[i + 1]] if i + 1 < len(timesteps) else a.new_tensor(1.0)
-        eps = predict(x, torch.full((len(x),), t, device=x.device, dtype=torch.long))
-        x0 = (x - (1 - a).sqrt() * eps) / a.sqrt()
+        out = predict(x, torch.full((len(x),), t, device=x.device, dtype=torch.long))
+        if prediction == "x0":
+            x0, eps = out, (x - a.sqrt() * out) / (1 - a).sqrt()
+        else:
+            x0, eps = (x - (1 - a).sqrt() * out) / a.sqrt(), out
         if clip > 0:
             x0 = x0.clamp(-clip, clip)
         x = a_prev.sqrt() * x0 + (1 - a_prev).sqrt() * eps

@@ -79,7 +79,7 @@ class AdvDexPolicy(nn.Module):
         noise = torch.randn_like(x0)
         if cfg.objective == "ddpm":
             t = torch.randint(0, cfg.train_timesteps, (len(x0),), device=x0.device)
-            x_t, target = ddpm_noising(x0, noise, t, self.alphas_cumprod)
+            x_t, target = ddpm_noising(x0, noise, t, self.alphas_cumprod, prediction=cfg.prediction)
         else:
             t = flow_times(len(x0), x0.device)
             x_t, target = flow_noising(x0, noise, t)
@@ -163,7 +163,7 @@ class AdvDexPolicy(nn.Module):
             return out_u + cfg.cfg_scale * (out_c - out_u)
 
         if cfg.objective == "ddpm":
-            x = ddim_sample(predict, x, self.alphas_cumprod, steps, cfg.sample_clip)
+            x = ddim_sample(predict, x, self.alphas_cumprod, steps, cfg.sample_clip, prediction=cfg.prediction)
         else:
             x = euler_sample(predict, x, steps)
         return torch.where(mask, self.normalizer.denormalize(x), 0)
