@@ -24,6 +24,7 @@ from advdex_common.policy import AdvDexPolicy, CheckpointPolicy, PolicyConfig, s
 from advdex_common.predictions import open_predictions
 from advdex_common.rotations import quat_to_matrix
 from advdex_common.store import Episode, open_store, write_store
+from advdex_common.store.actions import policy_stats
 from advdex_eval.predict import predict_store, sample_frames
 
 needs_exe = pytest.mark.skipif(shutil.which("advdex-eval") is None, reason="console scripts not installed")
@@ -106,7 +107,8 @@ def toy(tmp_path_factory) -> tuple[str, str]:
     url = write_store(str(root / "toy.zarr"), [episode(e, n) for e, n in enumerate(LENGTHS)], embodiment="mano",
                       fps=10.0)  # fmt: skip
     torch.manual_seed(0)
-    model = AdvDexPolicy(PolicyConfig(**TINY), open_store(url).stats, ["d0", "d1"])
+    config = PolicyConfig(**TINY)
+    model = AdvDexPolicy(config, policy_stats(open_store(url), config.horizon), ["d0", "d1"])
     with torch.no_grad():
         for p in model.parameters():
             p.normal_(0, 0.1)

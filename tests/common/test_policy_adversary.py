@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 import torch
 import torch.nn.functional as F
+from tests.common.policy_stats import synthetic_policy_stats
 
 from advdex_common.policy import AdvDexPolicy, PolicyConfig, dann_lambda, grl, inverse_frequency_weights
-from advdex_common.store import masked_stats
 
 DOMAINS = ["human_glove", "dexh13", "gripper"]
 
@@ -22,7 +22,7 @@ def model() -> AdvDexPolicy:
     mask[:, :54] = True
     config = PolicyConfig(image_size=16, patch_size=8, vit_dim=32, vit_depth=1, vit_heads=2, horizon=4, dit_dim=32,
                           dit_depth=1, dit_heads=2, disc_hidden=16, n_domains=3)  # fmt: skip
-    return AdvDexPolicy(config, masked_stats(x, mask), DOMAINS)
+    return AdvDexPolicy(config, synthetic_policy_stats(x, mask), DOMAINS)
 
 
 @pytest.fixture

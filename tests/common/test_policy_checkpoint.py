@@ -22,6 +22,7 @@ from advdex_common.policy import (
 )
 from advdex_common.policy.checkpoint import _digest
 from advdex_common.store import Episode, WindowDataset, write_store
+from advdex_common.store.actions import policy_stats
 
 DOMAINS = ["dexh13", "human_glove"]
 STEPS = 400
@@ -66,7 +67,7 @@ def trained(windows) -> tuple[AdvDexPolicy, float, float]:
     """The tiny store overfit: (model, MSE before, MSE after), each MSE averaged over 8 seeded draws."""
     dataset, batch = windows
     torch.manual_seed(0)
-    model = AdvDexPolicy(config(), dataset.store.stats, DOMAINS)
+    model = AdvDexPolicy(config(), policy_stats(dataset.store, config().horizon), DOMAINS)
 
     def mse() -> float:
         state = torch.get_rng_state()
@@ -104,7 +105,7 @@ def test_save_load_same_predictions(trained, windows, tmp_path):
     files = sorted(p.relative_to(path).as_posix() for p in path.rglob("*") if p.is_file())
     assert files == ["MANIFEST.json", "config.json", "domains.json", "metrics.jsonl", "model.safetensors", "stats.json"]
     config_json = json.loads((path / "config.json").read_text())
-    assert config_json["recipe"] == "advdex" and config_json["jaas_version"] == 1 and config_json["store_version"] == 1
+    assert config_json["recipe"] == "advdex" and config_json["jaas_version"] == 1 and config_json["store_version"] == 2
     assert config_json["policy"] == model.config.to_dict()
     loaded = load_checkpoint(path)
     assert loaded.domains == DOMAINS and not loaded.training

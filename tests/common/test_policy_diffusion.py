@@ -58,7 +58,8 @@ def test_ddim_maps_noise_to_gaussian_data(steps, tol):
         a = ABAR[t].view(-1, 1)
         return (1 - a).sqrt() * (x - a.sqrt() * MU) / (a * SIGMA**2 + 1 - a)
 
-    out = ddim_sample(eps, torch.randn(20000, 1, generator=torch.Generator().manual_seed(0)), ABAR, steps, prediction="eps")
+    noise = torch.randn(20000, 1, generator=torch.Generator().manual_seed(0))
+    out = ddim_sample(eps, noise, ABAR, steps, prediction="eps")
     assert out.mean().item() == pytest.approx(MU, abs=tol)
     assert out.std().item() == pytest.approx(SIGMA, abs=tol)
 

@@ -7,10 +7,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+from tests.common.policy_stats import synthetic_policy_stats
 
 from advdex_common.errors import InputError
 from advdex_common.policy import AdvDexPolicy, PolicyConfig, load_checkpoint, save_checkpoint
-from advdex_common.store import masked_stats
 
 transformers = pytest.importorskip("transformers")
 
@@ -69,7 +69,7 @@ def make(hf_dir: str) -> AdvDexPolicy:
     mask = np.zeros((10, 108), bool)
     mask[:, :54] = True
     config = PolicyConfig(backbone=f"hf:{hf_dir}", horizon=4, dit_dim=32, dit_depth=1, dit_heads=2, disc_hidden=16)
-    return AdvDexPolicy(config, masked_stats(x, mask), ["human_video", "dexh13"])
+    return AdvDexPolicy(config, synthetic_policy_stats(x, mask), ["human_video", "dexh13"])
 
 
 def batch() -> dict:

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+from tests.common.policy_stats import synthetic_policy_stats
 from torch import nn
 from torch.utils.flop_counter import FlopCounterMode
 
@@ -26,7 +27,7 @@ def make_stats(seed: int = 0) -> dict:
     mask = np.zeros((40, 108), bool)
     mask[:, :54] = True
     mask[::2, 54:63] = True
-    return masked_stats(x, mask)
+    return synthetic_policy_stats(x, mask)
 
 
 def tiny(**overrides) -> PolicyConfig:
@@ -136,14 +137,12 @@ def test_classifier_free_guidance():
     state = model.state_input(batch["state"], batch["state_mask"])
     mask = model.action_mask(batch["state_mask"])
     guided = model.denoise(z, state, mask, torch.Generator().manual_seed(0), steps=1)
-    # by hand: one DDIM step from t = 0 with eps = u + 3 (c - u)
+    # by hand: one DDIM step from t = 0 (to abar = 1: x0 itself) with the x0 estimate u + 3 (c - u)
     x = torch.randn(4, 4, 108, generator=torch.Generator().manual_seed(0))
     m, t = mask[:, None].expand(-1, 4, -1), torch.zeros(4, dtype=torch.long)
-    eps_c = model.head(x, m, t, model.head.condition(z, state))
-    eps_u = model.head(x, m, t, model.head.condition(z, state, torch.ones(4, dtype=torch.bool)))
-    a = model.alphas_cumprod[0]
-    x0 = ((x - (1 - a).sqrt() * (eps_u + 3.0 * (eps_c - eps_u))) / a.sqrt()).clamp(-5, 5)
-    torch.testing.assert_close(guided, torch.where(m, model.normalizer.denormalize(x0), 0))
+    out_c = model.head(x, m, t, model.head.condition(z, state))
+    out_u = model.head(x, m, t, model.head.condition(z, state, torch.ones(4, dtype=torch.bool)))
+    torch.testing.assert_close(guided, (out_u + 3.0 * (out_c - out_u)).clamp(-5, 5))
     model.train().zero_grad()
     torch.manual_seed(0)
     model.losses(batch)["loss"].backward()

@@ -98,6 +98,6 @@ def test_a_sim_origin_survives_its_text(task, variant, region, seed):
     assert SimOrigin.parse(str(origin)) == origin
 
 
-@pytest.mark.parametrize("text", ["", "demos/a.npz", "advdex-eval:task=x", "advdex-eval:task=x,variant=v,region=a,seed=1"])
+@pytest.mark.parametrize("text", ["", "a.npz", "advdex-eval:task=x", "advdex-eval:task=x,variant=v,region=a,seed=1"])
 def test_other_origins_are_not_sim_states(text):
     assert SimOrigin.parse(text) is None

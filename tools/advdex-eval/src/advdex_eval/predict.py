@@ -3,9 +3,10 @@ written as a prediction store (CONTRACTS.md section 3) for ``hand-metrics``. See
 
 Sample m is frame t of episode e (t = 0, K, 2K, ... < T): the observation is that frame's image, JAAS state and
 mask and the episode's instruction; ``pred[m]`` is the first chunk the policy samples there (its first
-``--horizon`` rows), ``gt[m]`` the store's frames t+1 .. t+H (the window of ``WindowDataset``: the last frame
-repeated past the episode's end), ``mask[m]`` the ground truth's mask, False on those repeated rows and on slots
-the checkpoint does not predict. The sampler's noise is seeded per sample from (seed, episode, frame), so a
+``--horizon`` rows), ``gt[m]`` the store's actions of frames t .. t+H-1 (the window of
+``WindowDataset``: the commands where recorded, else the frames t+1 .. t+H; the last frame's repeated past the
+episode's end), ``mask[m]`` the ground truth's mask, False on those repeated rows and on slots the checkpoint does
+not predict. The sampler's noise is seeded per sample from (seed, episode, frame), so a
 sample's prediction does not depend on the batch size, on ``--every`` or on the other samples.
 
 The model calls go through ``CheckpointPolicy.act_batch``, the batched form of what ``trials`` calls per step;

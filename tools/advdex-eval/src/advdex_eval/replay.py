@@ -29,11 +29,12 @@ def replay_plan(store, first: int | None):
     if len(variants) > 1:
         raise InputError(f"{store.url}: its episodes come from several variants ({', '.join(variants)}); "
                          "replay one variant at a time")  # fmt: skip
-    return [Trial(k, k, TrialSpec(o.task, o.region, o.seed, o.variant)) for k, (_, o) in enumerate(origins)], variants[0]
+    trials = [Trial(k, k, TrialSpec(o.task, o.region, o.seed, o.variant)) for k, (_, o) in enumerate(origins)]
+    return trials, variants[0]
 
 
 def replay_command(
-    store_url: Annotated[str | None, typer.Argument(metavar="STORE", help="a JAAS store (or its path on stdin)")] = None,
+    store_url: Annotated[str | None, typer.Argument(metavar="STORE", help="a JAAS store [stdin]")] = None,
     embodiment: Annotated[str | None, typer.Option(help="dexh13, mano or gripper [the store's own]")] = None,
     episodes: Annotated[int | None, typer.Option(min=1, help="the first N episodes [all]")] = None,
     workers: Annotated[int, typer.Option(min=1, help="worker processes")] = 1,

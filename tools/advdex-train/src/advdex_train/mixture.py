@@ -14,9 +14,11 @@ from advdex_common.cli import note
 from advdex_common.errors import InputError
 from advdex_common.policy import combine_stats, inverse_frequency_weights
 from advdex_common.store import WindowDataset, masked_stats, open_store, split_episodes
+from advdex_common.store.actions import relative_stats
 from advdex_train.config import MixtureEntry
 
 UNUSED_DOMAIN = "(unused)"  # the second discriminator class of a single-domain mixture
+RELATIVE_FRAMES = 8192  # frames per store whose chunks give the relative-chunk stats (x horizon offsets each)
 
 
 @dataclass
@@ -48,7 +50,8 @@ class Source:
 class Mixture:
     sources: list[Source]
     domains: list[str]  # sorted; a window's domain label is its index here (domains.json)
-    stats: dict  # normalisation statistics of the training episodes (stats.json), combined over the stores
+    stats: dict  # normalisation statistics of the training episodes (stats.json), combined over the stores, with
+    # their chunks' offsets from the state as the "relative" section
 
     @property
     def weights(self) -> np.ndarray:
@@ -121,7 +124,10 @@ def open_mixture(
         val = val[ids[val] >= 0]  # a held-out domain never seen in training cannot be labelled
         windows = WindowDataset(store, horizon=horizon, split="all", images=False)
         sources.append(Source(entry, windows, train, val, ids))
-    return Mixture(sources, domains, combine_stats([_train_stats(s) for s in sources]))
+    stats = combine_stats([_train_stats(s) for s in sources])
+    offsets = [relative_stats(s.store, s.train, horizon, RELATIVE_FRAMES, seed) for s in sources]
+    stats["relative"] = combine_stats(offsets)
+    return Mixture(sources, domains, stats)
 
 
 def _train_stats(source: Source) -> dict:

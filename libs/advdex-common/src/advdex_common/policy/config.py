@@ -10,6 +10,7 @@ BACKBONES = ("tiny", "hf:<dir>")
 ACTION_HEADS = ("dit", "causal")
 OBJECTIVES = ("ddpm", "flow")
 PREDICTIONS = ("x0", "eps")
+ACTION_FRAMES = ("relative", "absolute")
 
 
 @dataclass
@@ -29,6 +30,9 @@ class PolicyConfig:
     text_dim: int = 384
     # action expert P_phi over the H action tokens of a JAAS chunk
     horizon: int = 16
+    # "relative": a chunk is predicted as its offsets from the current state, a_k - s_t, normalised by their own
+    # stats (UMI's relative trajectories; zero = hold still) | "absolute": the JAAS values themselves
+    action_frame: str = "relative"
     action_head: str = "dit"  # "dit": AdaLN-Zero DiT | "causal": vitra-style [cognition, state, actions]
     dit_dim: int = 192
     dit_depth: int = 3
@@ -58,7 +62,12 @@ class PolicyConfig:
         """Raise InputError on a setting outside its range, naming it."""
         if self.backbone != "tiny" and not (self.hf_dir or "").strip():
             raise InputError(f"backbone must be one of {BACKBONES}, got {self.backbone!r}")
-        for name, allowed in (("action_head", ACTION_HEADS), ("objective", OBJECTIVES), ("prediction", PREDICTIONS)):
+        for name, allowed in (
+            ("action_head", ACTION_HEADS),
+            ("objective", OBJECTIVES),
+            ("prediction", PREDICTIONS),
+            ("action_frame", ACTION_FRAMES),
+        ):
             if getattr(self, name) not in allowed:
                 raise InputError(f"{name} must be one of {allowed}, got {getattr(self, name)!r}")
         positive = ("image_size", "patch_size", "vit_dim", "vit_depth", "vit_heads", "text_dim", "horizon")
@@ -93,6 +102,6 @@ class PolicyConfig:
         unknown = sorted(set(data) - known)
         if unknown:
             raise InputError(f"policy config has unknown keys {unknown}; expected some of {sorted(known)}")
-        if "prediction" not in data:  # written before the x0 default: those models predict eps
-            data = {**data, "prediction": "eps"}
+        # written before these defaults: such models predict eps, of absolute chunks
+        data = {"prediction": "eps", "action_frame": "absolute", **data}
         return cls(**data)

@@ -40,7 +40,7 @@ class AdvDexPolicy(nn.Module):
         if len(domains) != config.n_domains or len(set(domains)) != len(domains):
             raise InputError(f"domains must be {config.n_domains} distinct names (n_domains), got {list(domains)}")
         self.config, self.domains = config, list(domains)
-        self.normalizer = Normalizer(stats)
+        self.normalizer = Normalizer(stats, relative=config.action_frame == "relative")
         self.backbone = build_backbone(config, pretrained)
         self.cognition_dim = self.backbone.out_dim
         self.head = ActionExpert(config, self.cognition_dim)
@@ -75,7 +75,9 @@ class AdvDexPolicy(nn.Module):
         z = self.encode(batch["image"], batch["instruction"])
         state = self.state_input(batch["state"], batch["state_mask"])
         active = batch["action_mask"].bool() & ~batch["is_pad"].bool()[..., None] & self.normalizer.observed
-        x0 = torch.where(active, self.normalizer.normalize(batch["action"]), 0)
+        if self.normalizer.relative:  # an offset needs the state of its slot
+            active &= batch["state_mask"].bool()[:, None]
+        x0 = torch.where(active, self.normalizer.encode_chunk(batch["action"], batch["state"]), 0)
         noise = torch.randn_like(x0)
         if cfg.objective == "ddpm":
             t = torch.randint(0, cfg.train_timesteps, (len(x0),), device=x0.device)
@@ -117,13 +119,16 @@ class AdvDexPolicy(nn.Module):
         """A denormalised JAAS chunk (B, H, 108) per observation, 0 outside its mask. The noisy action tokens'
         mask is ``action_mask`` (B, 108), by default the state's mask, within the slots the stats saw.
         ``noise`` (B, H, 108): the sampler's starting noise, instead of drawing it from ``generator``."""
-        mask = self.action_mask(state_mask if action_mask is None else action_mask)
+        mask = self.action_mask(state_mask if action_mask is None else action_mask, state_mask)
         z = self.encode(images, instructions)
-        return self.denoise(z, self.state_input(state, state_mask), mask, generator, steps, noise)
+        x = self.denoise(z, self.state_input(state, state_mask), mask, generator, steps, noise)
+        return torch.where(mask[:, None], self.normalizer.decode_chunk(x, state), 0)
 
-    def action_mask(self, mask: torch.Tensor) -> torch.Tensor:
-        """The slots a chunk is predicted for: ``mask`` within the slots the stats saw."""
-        return mask.bool() & self.normalizer.observed
+    def action_mask(self, mask: torch.Tensor, state_mask: torch.Tensor | None = None) -> torch.Tensor:
+        """The slots a chunk is predicted for: ``mask`` within the slots the stats saw (and, for relative chunks,
+        within the state's mask ``state_mask``: an offset needs its state)."""
+        mask = mask.bool() & self.normalizer.observed
+        return mask & state_mask.bool() if self.normalizer.relative and state_mask is not None else mask
 
     @torch.inference_mode()
     def denoise(
@@ -137,7 +142,7 @@ class AdvDexPolicy(nn.Module):
     ) -> torch.Tensor:
         """The sampler alone, from z_t, ``state_input(...)`` and the (B, 108) action mask: noise (``noise``, or
         drawn from ``generator``) -> DDIM or Euler steps (with classifier-free guidance when cfg_scale != 1) ->
-        the denormalised chunk."""
+        the normalised chunk (``normalizer.decode_chunk`` makes it JAAS)."""
         cfg, steps = self.config, steps or self.config.sample_steps
         if cfg.objective == "ddpm" and not 1 <= steps <= cfg.train_timesteps:
             raise InputError(f"DDIM steps must be in 1..{cfg.train_timesteps} (train_timesteps), got {steps}")
@@ -166,4 +171,4 @@ class AdvDexPolicy(nn.Module):
             x = ddim_sample(predict, x, self.alphas_cumprod, steps, cfg.sample_clip, prediction=cfg.prediction)
         else:
             x = euler_sample(predict, x, steps)
-        return torch.where(mask, self.normalizer.denormalize(x), 0)
+        return x

@@ -64,25 +64,55 @@ def combine_stats(stats_list: list[dict]) -> dict:
     return out
 
 
+def _moments(stats: dict) -> tuple[torch.Tensor, torch.Tensor]:
+    """(mean, std) per slot, std floored at STD_FLOOR; 0 and 1 for unobserved slots."""
+    pairs = [(m, max(s, STD_FLOOR)) if c else (0.0, 1.0) for m, s, c in zip(stats["mean"], stats["std"],
+                                                                            stats["count"], strict=True)]  # fmt: skip
+    mean, std = torch.tensor(pairs, dtype=torch.float32).T
+    return mean, std
+
+
 class Normalizer(nn.Module):
     """``normalize`` / ``denormalize`` JAAS vectors; ``observed`` (108,) bool = the slots the stats saw.
+    ``encode_chunk`` / ``decode_chunk``: action chunks as the model sees them, the values themselves or, with
+    ``relative``, their offsets from the state, normalised by the stats' ``relative`` section (those offsets'
+    masked stats, computed by the training tool).
 
     Its buffers are not part of the state dict: ``stats.json`` is the one source of the normalisation.
     """
 
-    def __init__(self, stats: dict):
+    def __init__(self, stats: dict, relative: bool = False):
         super().__init__()
         check_stats(stats)
-        self.stats = copy.deepcopy(stats)
+        self.stats, self.relative = copy.deepcopy(stats), relative
         observed = torch.tensor([c > 0 for c in stats["count"]])
-        mean = torch.tensor([m if c else 0.0 for m, c in zip(stats["mean"], stats["count"], strict=True)])
-        std = torch.tensor([max(s, STD_FLOOR) if c else 1.0 for s, c in zip(stats["std"], stats["count"], strict=True)])
+        mean, std = _moments(stats)
+        if relative:
+            if "relative" not in stats:
+                raise InputError("stats: a relative-chunk policy needs the stats' 'relative' section (the offsets' "
+                                 "stats), which these stats lack")  # fmt: skip
+            check_stats(stats["relative"], "stats.relative")
+            chunk_mean, chunk_std = _moments(stats["relative"])
+        else:
+            chunk_mean, chunk_std = mean, std
         self.register_buffer("observed", observed, persistent=False)
-        self.register_buffer("mean", mean.float(), persistent=False)
-        self.register_buffer("std", std.float(), persistent=False)
+        self.register_buffer("mean", mean, persistent=False)
+        self.register_buffer("std", std, persistent=False)
+        self.register_buffer("chunk_mean", chunk_mean, persistent=False)
+        self.register_buffer("chunk_std", chunk_std, persistent=False)
 
     def normalize(self, x: torch.Tensor) -> torch.Tensor:
         return (x - self.mean) / self.std
 
     def denormalize(self, x: torch.Tensor) -> torch.Tensor:
         return x * self.std + self.mean
+
+    def encode_chunk(self, chunk: torch.Tensor, state: torch.Tensor) -> torch.Tensor:
+        """(B, H, 108) JAAS chunk and its (B, 108) state -> the normalised chunk the model predicts."""
+        offset = state[:, None] if self.relative else 0
+        return (chunk - offset - self.chunk_mean) / self.chunk_std
+
+    def decode_chunk(self, x: torch.Tensor, state: torch.Tensor) -> torch.Tensor:
+        """The inverse of ``encode_chunk``."""
+        offset = state[:, None] if self.relative else 0
+        return x * self.chunk_std + self.chunk_mean + offset

@@ -13,8 +13,8 @@ from advdex_common.store.actions import next_state_actions
 from advdex_common.store.episode import Episode
 from advdex_common.store.layout import (
     EPISODE_EMBODIMENT,
-    EPISODE_ORIGIN,
     EPISODE_ENDS,
+    EPISODE_ORIGIN,
     EPISODE_STRINGS,
     FRAME_FIELDS,
     FRAMES,
@@ -140,7 +140,7 @@ def open_store(url: str) -> JaasStore:
     arrays = {f.name: _field(url, group, f, n_frames if f.per_frame else n_episodes) for f in FRAME_FIELDS}
     arrays[OBJECT_POINTS.name] = _field(url, group, OBJECT_POINTS, n_episodes)
     if (arrays["action"] is None) != (arrays["action_mask"] is None):
-        have, lack = ("data/action", "data/action_mask") if arrays["action_mask"] is None else ("data/action_mask", "data/action")
+        have, lack = ("data/action", "data/action_mask")[:: 1 if arrays["action_mask"] is None else -1]
         raise InputError(f"{url}: {have} is present but {lack} is missing; they come together")
     labels = {key: _labels(url, group, path, n_episodes, True) for key, path in EPISODE_STRINGS.items()}
     labels["origin"] = _labels(url, group, EPISODE_ORIGIN, n_episodes, False) or [""] * n_episodes

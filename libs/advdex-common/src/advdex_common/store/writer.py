@@ -17,8 +17,8 @@ from advdex_common.jaas import JAAS_DIM, JAAS_VERSION, SLOT_NAMES
 from advdex_common.store.episode import Episode, tails_of, validate_episode
 from advdex_common.store.layout import (
     EPISODE_EMBODIMENT,
-    EPISODE_ORIGIN,
     EPISODE_ENDS,
+    EPISODE_ORIGIN,
     EPISODE_STRINGS,
     FRAME_FIELDS,
     FRAMES,

@@ -1,5 +1,5 @@
-"""The built-in policies: random (the sanity floor), replay (a store's demonstrations played back) and
-checkpoints (the trained model).
+"""The built-in policies: hold (the trivial baseline), random (the sanity floor), replay (a store's demonstrations
+played back) and checkpoints (the trained model).
 
 A policy is anything with advdex_common.policy's ``Policy`` interface: ``reset(task, instruction)`` and
 ``act(observation) -> (chunk (H, 108), mask (108,) or (H, 108))``. The runner also calls two optional hooks when
@@ -16,8 +16,8 @@ import numpy as np
 
 from advdex_common import jaas
 from advdex_common.errors import InputError
-from advdex_common.store.origin import SimOrigin
 from advdex_common.rotations import axis_angle_to_matrix, matrix_to_r6d, r6d_to_matrix
+from advdex_common.store.origin import SimOrigin
 from advdex_eval.runner.registry import PolicyContext
 
 
@@ -26,6 +26,23 @@ def checkpoint_policy(context: PolicyContext, path: str):
     from advdex_common.policy import CheckpointPolicy
 
     return CheckpointPolicy(path, seed=context.seed)
+
+
+class HoldPolicy:
+    """The trivial baseline: the current state repeated over the chunk (the hand holds still where it is)."""
+
+    horizon = 16
+    needs_image = False
+
+    def __init__(self, context: PolicyContext, argument: str | None = None):
+        pass
+
+    def reset(self, task: str, instruction: str) -> None:
+        pass
+
+    def act(self, observation: Mapping) -> tuple[np.ndarray, np.ndarray]:
+        state = np.asarray(observation["state"], np.float32)
+        return np.repeat(state[None], self.horizon, axis=0), np.asarray(observation["state_mask"], bool)
 
 
 class RandomPolicy:

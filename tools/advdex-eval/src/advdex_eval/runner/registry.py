@@ -43,6 +43,7 @@ class PolicyEntry:
 
 
 POLICIES: dict[str, PolicyEntry] = {
+    "hold": PolicyEntry("advdex_eval.runner.policies:HoldPolicy", None, "the state repeated: holds still (a baseline)"),
     "random": PolicyEntry("advdex_eval.runner.policies:RandomPolicy", None, "random walks around the state (a floor)"),
     "replay": PolicyEntry("advdex_eval.runner.policies:ReplayPolicy", "STORE", "play back a demonstration of a store"),
     "scripted": PolicyEntry("advdex_eval.planner:ScriptedPolicy", None, "the scripted planner, with privileged state"),
