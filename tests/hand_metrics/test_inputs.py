@@ -91,6 +91,19 @@ def test_store_keypoints_are_the_forward_kinematics_with_the_chain_mask(tmp_path
     assert a["n_excluded_keypoints"] == 6 * 3 * 21 + 6
 
 
+def test_store_joint_angle_error_is_the_wrapped_mean_over_active_finger_slots(tmp_path):
+    arrays = store_arrays()
+    fingers = jaas.mask_of(*(f"{hand}.{finger}" for hand in jaas.HANDS for finger in jaas.FINGERS))
+    pred = arrays["gt"] + np.float32(0.1) * fingers
+    pred[..., jaas.index_of("right.index.pip.z")] += 2 * np.pi  # the same rotation: still 0.1 off
+    masked = jaas.index_of("left.thumb.ip.x")
+    pred[..., masked] += 1.0
+    arrays["mask"][..., masked] = False  # not counted
+    s = evaluate(write_predictions(tmp_path / "p.zarr", **arrays | {"pred": pred}), bootstrap=0)
+    assert s["joint_angle_err_rad"] == pytest.approx(0.1, abs=1e-5)
+    assert s["ci95"]["joint_angle_err_rad"] is None and s["per_task"] is None
+
+
 def test_store_d_ho_is_the_minimum_over_both_hands(tmp_path):
     arrays = store_arrays(m=2, h=2)
     fingers = jaas_keypoints(arrays["pred"].astype(np.float64))[:, :, :, 1:]  # (m, h, 2, 20, 3)

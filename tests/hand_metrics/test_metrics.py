@@ -15,7 +15,7 @@ def hands(m=6, h=4, seed=0):
 def test_shift_of_10mm_gives_mpjpe_and_mwte_10():
     gt = hands()
     s = evaluate(from_arrays(gt + [0.006, 0.0, 0.008], gt), bootstrap=0)
-    for key in ("mpjpe_mm", "mwte_mm", "mpjpe_kp_mean_mm"):
+    for key in ("mpjpe_mm", "mwte_mm", "mwte_step1_mm", "mpjpe_kp_mean_mm"):
         assert s[key] == pytest.approx(10.0)
     assert s["mpjpe_ra_mm"] == pytest.approx(0.0, abs=1e-9)
     assert s["pa_mpjpe_mm"] == pytest.approx(0.0, abs=1e-6)

@@ -8,11 +8,23 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from advdex_common.errors import InputError
-from advdex_common.jaas import HANDS, hands_present
+from advdex_common.jaas import FINGER_JOINTS, HAND_DIM, HANDS, WRIST_R6D, hands_present
 from advdex_common.predictions import PredictionStore, open_predictions
 
 N_KEYPOINTS = 21
 MAX_RADIUS_M = 5.0  # farther than this from the origin: the input is in millimetres, not metres
+
+
+@dataclass(frozen=True)
+class JointAngles:
+    """Finger-joint Euler angles (radians) of a prediction store's JAAS, per hand (right then left): ``pred``,
+    ``gt`` and ``active`` (the mask keeps the slot) (M, H, 2, 45); ``state`` (M, 2, 45), NaN for a hand the
+    state does not hold."""
+
+    pred: np.ndarray
+    gt: np.ndarray
+    active: np.ndarray
+    state: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -21,7 +33,8 @@ class HandKeypoints:
 
     ``pred``, ``gt``: (M, H, J, 21, 3) for M samples, H horizon steps and J hands (1 for a keypoint file,
     2 for a prediction store: right then left); ``valid``: (M, H, J, 21), False where a keypoint is masked.
-    ``state`` / ``state_valid``: (M, J, 21, 3) / (M, J, 21), the hand the prediction started from.
+    ``state`` / ``state_valid``: (M, J, 21, 3) / (M, J, 21), the hand the prediction started from (NaN where
+    the state does not hold it). ``angles``: the finger-joint angles, for a prediction store only.
     ``excluded``: keypoint entries masked out before evaluation, by reason."""
 
     pred: np.ndarray
@@ -34,6 +47,7 @@ class HandKeypoints:
     sample_domain: np.ndarray | None = None
     excluded: dict[str, int] = field(default_factory=dict)
     source: str = "arrays"
+    angles: JointAngles | None = None
 
     def __post_init__(self):
         m, h, j = self.pred.shape[:3]
@@ -56,6 +70,8 @@ class HandKeypoints:
                 f"{self.source}: gt has {int((~valid_gt).sum())} non-finite valid keypoint(s); "
                 "mark them not valid (valid=False / masked) instead"
             )
+        if self.angles is not None and not np.isfinite(self.angles.gt[self.angles.active]).all():
+            raise InputError(f"{self.source}: gt has non-finite active finger-joint angle(s); mask them instead")
         _check_metres(self.pred, f"{self.source}: pred", self.valid)
         _check_metres(self.gt, f"{self.source}: gt", self.valid)
         _check_metres(self.state, f"{self.source}: state", self.state_valid)
@@ -149,24 +165,41 @@ def load_keypoint_file(path: str | os.PathLike) -> HandKeypoints:
     return from_arrays(**arrays, source=path)
 
 
+def _per_hand(jaas: np.ndarray) -> np.ndarray:
+    """(..., 108) -> (..., 2, 54), right then left."""
+    return jaas.reshape(*jaas.shape[:-1], len(HANDS), HAND_DIM)
+
+
 def from_prediction_store(store: PredictionStore) -> HandKeypoints:
-    """Both hands' keypoints of a prediction store, by the canonical-hand forward kinematics.
+    """Both hands' keypoints and finger-joint angles of a prediction store, by the canonical-hand forward
+    kinematics.
 
     A keypoint is valid where the ground-truth mask keeps its wrist and every joint on its chain; the state's
-    keypoints use the mask of the chunk's first frame."""
+    keypoints use the mask of the chunk's first frame. A hand whose state has an all-zero wrist rotation is one
+    the state does not hold (masked slots carry 0, and no rotation is all zeros): its state is NaN, not a hand
+    collapsed onto the origin."""
     from advdex_common.kinematics import jaas_keypoints, keypoint_mask  # imports torch: only for JAAS input
 
+    pred, gt, state = (x.astype(np.float64) for x in (store.pred, store.gt, store.state))
+    held = _per_hand(state)[..., WRIST_R6D].any(-1)  # (M, 2)
     valid = np.asarray(keypoint_mask(store.mask), bool)
-    state = np.asarray(jaas_keypoints(store.state.astype(np.float64)))
+    state_keypoints = np.where(held[..., None, None], np.asarray(jaas_keypoints(state)), np.nan)
     present = np.stack([hands_present(store.mask)[hand] for hand in HANDS], axis=-1)
     hand_absent = int((~present).sum()) * N_KEYPOINTS
+    angles = JointAngles(
+        pred=_per_hand(pred)[..., FINGER_JOINTS],
+        gt=_per_hand(gt)[..., FINGER_JOINTS],
+        active=_per_hand(store.mask)[..., FINGER_JOINTS],
+        state=np.where(held[..., None], _per_hand(state)[..., FINGER_JOINTS], np.nan),
+    )
     return HandKeypoints(
-        pred=np.asarray(jaas_keypoints(store.pred.astype(np.float64))),
-        gt=np.asarray(jaas_keypoints(store.gt.astype(np.float64))),
+        pred=np.asarray(jaas_keypoints(pred)),
+        gt=np.asarray(jaas_keypoints(gt)),
         valid=valid,
         object_points=store.object_points,
-        state=state,
-        state_valid=valid[:, 0] & np.isfinite(state).all(-1),
+        state=state_keypoints,
+        state_valid=valid[:, 0] & np.isfinite(state_keypoints).all(-1),
+        angles=angles,
         sample_task=store.sample_task,
         sample_domain=store.sample_domain,
         excluded={"hand_absent": hand_absent, "masked_chain": int((~valid).sum()) - hand_absent},

@@ -1,5 +1,5 @@
 """The metrics: d_h-o, MPJPE (absolute, root-relative, Procrustes-aligned), MWTE, PCK-AUC, breakdowns and
-bootstrap confidence intervals, all in millimetres.
+bootstrap confidence intervals, all in millimetres (the finger-joint angle error in radians).
 
 Every headline number is a ratio of per-sample sums (error sums over counts; per keypoint for the FreiHAND
 figures), so the bootstrap resamples those sums with multinomial weights instead of recomputing anything.
@@ -8,6 +8,7 @@ figures), so the bootstrap resamples those sums with multinomial weights instead
 from __future__ import annotations
 
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -18,7 +19,10 @@ from hand_metrics.procrustes import align
 
 THRESHOLDS_MM = np.linspace(0.0, 50.0, 100)
 _NOISE_MM = 1e-6  # errors below this count as 0 at the 0 mm threshold (float noise of an exact alignment)
-SCALARS = ("d_ho_mm", "d_ho_init_mm", "mpjpe_mm", "mpjpe_ra_mm", "pa_mpjpe_mm", "mwte_mm")
+SCALARS = (
+    "d_ho_mm", "d_ho_init_mm", "mpjpe_mm", "mpjpe_ra_mm", "pa_mpjpe_mm", "mwte_mm", "mwte_step1_mm",
+    "joint_angle_err_rad",
+)  # fmt: skip
 PER_KEYPOINT = ("mpjpe_kp_mean_mm", "auc_0_50", "auc_0_50_pa")
 HEADLINE = SCALARS + PER_KEYPOINT
 FINGER_KEYPOINTS = {finger: slice(1 + 4 * i, 5 + 4 * i) for i, finger in enumerate(FINGERS)}
@@ -104,6 +108,66 @@ def _groups(labels: np.ndarray | None, sums, counts, invalid) -> dict | None:
     return out
 
 
+@dataclass(frozen=True)
+class _Errors:
+    """Per-entry errors of one prediction (mm; radians for joint angles) and the entries each metric counts."""
+
+    valid: np.ndarray  # (M, H, J, 21), and so the errors
+    err: np.ndarray
+    ra_valid: np.ndarray
+    err_ra: np.ndarray
+    pa_valid: np.ndarray
+    err_pa: np.ndarray
+    auc: np.ndarray
+    auc_pa: np.ndarray
+    angle_active: np.ndarray  # (M, H, J, 45); (M, H, J, 0) for an input without joint angles
+    angle_err: np.ndarray
+
+
+def _invalid_samples(data: HandKeypoints) -> np.ndarray:
+    """(M,) True where a counted prediction (a valid keypoint or an active joint angle) is NaN or Inf."""
+    invalid = (~np.isfinite(data.pred).all(-1) & data.valid).any((1, 2, 3))
+    if data.angles is not None:
+        invalid |= (~np.isfinite(data.angles.pred) & data.angles.active).any((1, 2, 3))
+    return invalid
+
+
+def _counted(data: HandKeypoints, invalid: np.ndarray) -> np.ndarray:
+    return data.valid & ~invalid[:, None, None, None]
+
+
+def _angle_errors(data: HandKeypoints, invalid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Which finger-joint angles count, and their absolute errors (radians)."""
+    if data.angles is None:
+        return np.zeros((*data.valid.shape[:3], 0), bool), np.zeros((*data.valid.shape[:3], 0))
+    active = data.angles.active & ~invalid[:, None, None, None]
+    difference = np.where(active, data.angles.pred - data.angles.gt, 0.0)
+    return active, np.abs((difference + np.pi) % (2 * np.pi) - np.pi)  # angles 2 pi apart are one rotation
+
+
+def _errors(data: HandKeypoints, invalid: np.ndarray) -> _Errors:
+    """The errors of ``data.pred`` against ``data.gt`` on the valid entries of the samples not ``invalid``."""
+    valid = _counted(data, invalid)
+    pred = np.where(valid[..., None], data.pred, 0.0)
+    gt = np.where(valid[..., None], data.gt, 0.0)
+    err = 1000.0 * np.linalg.norm(pred - gt, axis=-1)
+    pa_valid = valid & (valid.sum(-1) >= 3)[..., None]
+    err_pa = 1000.0 * np.linalg.norm(align(pred, gt, pa_valid) - gt, axis=-1)
+    angle_active, angle_err = _angle_errors(data, invalid)
+    return _Errors(
+        valid=valid,
+        err=err,
+        ra_valid=valid & valid[..., :1],
+        err_ra=1000.0 * np.linalg.norm((pred - pred[..., :1, :]) - (gt - gt[..., :1, :]), axis=-1),
+        pa_valid=pa_valid,
+        err_pa=err_pa,
+        auc=_auc_terms(err),
+        auc_pa=_auc_terms(err_pa),
+        angle_active=angle_active,
+        angle_err=angle_err,
+    )
+
+
 def _hand_object_distances(data: HandKeypoints, pred, valid, invalid) -> tuple[np.ndarray, np.ndarray, dict]:
     """d_h-o and d_h-o init per sample (mm, NaN where undefined), and the reasons for a null mean."""
     m = len(pred)
@@ -125,49 +189,54 @@ def _hand_object_distances(data: HandKeypoints, pred, valid, invalid) -> tuple[n
     return d_ho, d_ho_init, null_reasons
 
 
+def _sample_sums(e: _Errors, d_ho: np.ndarray, d_ho_init: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per sample, the sums and counts of every headline value (SCALARS, then 21 columns per PER_KEYPOINT)."""
+    per_sample = [
+        (np.nan_to_num(d_ho), np.isfinite(d_ho)),
+        (np.nan_to_num(d_ho_init), np.isfinite(d_ho_init)),
+        ((e.err * e.valid).sum((1, 2, 3)), e.valid.sum((1, 2, 3))),
+        ((e.err_ra * e.ra_valid).sum((1, 2, 3)), e.ra_valid.sum((1, 2, 3))),
+        ((e.err_pa * e.pa_valid).sum((1, 2, 3)), e.pa_valid.sum((1, 2, 3))),
+        ((e.err[..., 0] * e.valid[..., 0]).sum((1, 2)), e.valid[..., 0].sum((1, 2))),
+        ((e.err[:, 0, :, 0] * e.valid[:, 0, :, 0]).sum(1), e.valid[:, 0, :, 0].sum(1)),
+        ((e.angle_err * e.angle_active).sum((1, 2, 3)), e.angle_active.sum((1, 2, 3))),
+    ]
+    per_keypoint = [  # (M, 21) each, in PER_KEYPOINT order
+        ((e.err * e.valid).sum((1, 2)), e.valid.sum((1, 2))),
+        ((e.auc * e.valid).sum((1, 2)), e.valid.sum((1, 2))),
+        ((e.auc_pa * e.pa_valid).sum((1, 2)), e.pa_valid.sum((1, 2))),
+    ]
+    sums = np.column_stack([s for s, _ in per_sample + per_keypoint])
+    counts = np.column_stack([c for _, c in per_sample + per_keypoint]).astype(np.float64)
+    return sums, counts
+
+
+def _explain_nulls(null_reasons: dict, data: HandKeypoints, values: dict) -> None:
+    """Add the reason of every null headline value to ``null_reasons``."""
+    if data.angles is None:
+        null_reasons["joint_angle_err_rad"] = "no finger-joint angles in the input (a keypoint file has keypoints only)"
+    for key in HEADLINE:
+        if not np.isfinite(values[key]):
+            null_reasons.setdefault(key, "no valid entries (every keypoint masked or every sample invalid)")
+
+
 def evaluate_keypoints(data: HandKeypoints, *, bootstrap: int = 1000, seed: int = 0, name: str | None = None) -> dict:
     """Every metric of ``data`` as a JSON-ready summary (distances in mm, ``None`` where undefined with its
     reason in ``null_reasons``); see docs/hand-metrics.md for the definitions."""
     m = data.valid.shape[0]
-    invalid = (~np.isfinite(data.pred).all(-1) & data.valid).any((1, 2, 3))
-    valid = data.valid & ~invalid[:, None, None, None]
-    pred = np.where(valid[..., None], data.pred, 0.0)
-    gt = np.where(valid[..., None], data.gt, 0.0)
+    invalid = _invalid_samples(data)
     with ThreadPoolExecutor(1) as pool:  # the KD-trees run beside the array work
-        distances = pool.submit(_hand_object_distances, data, pred, valid, invalid)
-        err = 1000.0 * np.linalg.norm(pred - gt, axis=-1)
-        ra_valid = valid & valid[..., :1]
-        err_ra = 1000.0 * np.linalg.norm((pred - pred[..., :1, :]) - (gt - gt[..., :1, :]), axis=-1)
-        n_frame = valid.sum(-1)
-        pa_valid = valid & (n_frame >= 3)[..., None]
-        err_pa = 1000.0 * np.linalg.norm(align(pred, gt, pa_valid) - gt, axis=-1)
-        auc_terms, auc_terms_pa = _auc_terms(err), _auc_terms(err_pa)
+        distances = pool.submit(_hand_object_distances, data, data.pred, _counted(data, invalid), invalid)
+        e = _errors(data, invalid)
         d_ho, d_ho_init, null_reasons = distances.result()
-
-    per_sample = [
-        (np.nan_to_num(d_ho), np.isfinite(d_ho)),
-        (np.nan_to_num(d_ho_init), np.isfinite(d_ho_init)),
-        ((err * valid).sum((1, 2, 3)), valid.sum((1, 2, 3))),
-        ((err_ra * ra_valid).sum((1, 2, 3)), ra_valid.sum((1, 2, 3))),
-        ((err_pa * pa_valid).sum((1, 2, 3)), pa_valid.sum((1, 2, 3))),
-        ((err[..., 0] * valid[..., 0]).sum((1, 2)), valid[..., 0].sum((1, 2))),
-    ]
-    per_keypoint = [  # (M, 21) each, in PER_KEYPOINT order
-        ((err * valid).sum((1, 2)), valid.sum((1, 2))),
-        ((auc_terms * valid).sum((1, 2)), valid.sum((1, 2))),
-        ((auc_terms_pa * pa_valid).sum((1, 2)), pa_valid.sum((1, 2))),
-    ]
-    sums = np.column_stack([s for s, _ in per_sample + per_keypoint])
-    counts = np.column_stack([c for _, c in per_sample + per_keypoint]).astype(np.float64)
-
+    sums, counts = _sample_sums(e, d_ho, d_ho_init)
     values = _finish(sums.sum(0), counts.sum(0))
-    for key in HEADLINE:
-        if not np.isfinite(values[key]):
-            null_reasons.setdefault(key, "no valid entries (every keypoint masked or every sample invalid)")
+    _explain_nulls(null_reasons, data, values)
     ci = _bootstrap_ci(sums, counts, bootstrap, seed) if bootstrap > 0 else {}
 
-    steps = (err * valid).sum((0, 2, 3)), valid.sum((0, 2, 3))
-    wrist_steps = (err[..., 0] * valid[..., 0]).sum((0, 2)), valid[..., 0].sum((0, 2))
+    steps = (e.err * e.valid).sum((0, 2, 3)), e.valid.sum((0, 2, 3))
+    wrist_steps = (e.err[..., 0] * e.valid[..., 0]).sum((0, 2)), e.valid[..., 0].sum((0, 2))
+    n_frame = e.valid.sum(-1)
     summary = {"name": name, "input": data.source}
     summary |= {key: _num(values[key]) for key in HEADLINE}
     summary |= {
@@ -180,7 +249,7 @@ def evaluate_keypoints(data: HandKeypoints, *, bootstrap: int = 1000, seed: int 
             key: None if summary[key] is None or ci.get(key) is None else [_num(v) for v in ci[key]] for key in HEADLINE
         },
         "per_finger": {
-            finger: _mean((err[..., s] * valid[..., s]).sum(), valid[..., s].sum())
+            finger: _mean((e.err[..., s] * e.valid[..., s]).sum(), e.valid[..., s].sum())
             for finger, s in FINGER_KEYPOINTS.items()
         },
         "per_step": [_mean(t, c) for t, c in zip(*steps, strict=True)],
@@ -190,8 +259,8 @@ def evaluate_keypoints(data: HandKeypoints, *, bootstrap: int = 1000, seed: int 
         "null_reasons": null_reasons,
         "pck": {
             "thresholds_mm": [_num(t) for t in THRESHOLDS_MM],
-            "abs": [_num(p) for p in _pck_curve(err, valid)],
-            "pa": [_num(p) for p in _pck_curve(err_pa, pa_valid)],
+            "abs": [_num(p) for p in _pck_curve(e.err, e.valid)],
+            "pa": [_num(p) for p in _pck_curve(e.err_pa, e.pa_valid)],
         },
         "bootstrap": {"n": int(bootstrap), "seed": int(seed)},
     }

@@ -8,7 +8,7 @@ from rich.table import Table
 
 from advdex_common.files import write_atomic
 
-# (key, column title, format) of the tables; mm to 0.1 as in the paper, AUC to 0.001
+# (key, column title, format) of the tables; mm to 0.1 as in the paper, radians and AUC to 0.001
 COLUMNS = (
     ("d_ho_mm", "d_h-o", "{:.1f}"),
     ("d_ho_init_mm", "d_h-o init", "{:.1f}"),
@@ -16,6 +16,8 @@ COLUMNS = (
     ("mpjpe_ra_mm", "MPJPE-RA", "{:.1f}"),
     ("pa_mpjpe_mm", "PA-MPJPE", "{:.1f}"),
     ("mwte_mm", "MWTE", "{:.1f}"),
+    ("mwte_step1_mm", "MWTE t+1", "{:.1f}"),
+    ("joint_angle_err_rad", "joint (rad)", "{:.3f}"),
     ("auc_0_50", "AUC", "{:.3f}"),
     ("auc_0_50_pa", "PA-AUC", "{:.3f}"),
 )
@@ -44,7 +46,10 @@ def _cell(summary: dict, key: str, fmt: str, ci: bool) -> str:
 
 def rich_table(summaries: list[dict]) -> Table:
     """The headline numbers, one row per input (the 95% CIs are in the JSON and the Markdown table)."""
-    table = Table(title="hand-metrics (mm; AUC of PCK 0-50 mm)", caption="95% CIs: see the JSON or --markdown")
+    table = Table(
+        title="hand-metrics (mm; joint angles in rad; AUC of PCK 0-50 mm)",
+        caption="95% CIs: see the JSON or --markdown",
+    )
     for title in ("method", *(c[1] for c in COLUMNS), "n", "invalid"):
         table.add_column(title, justify="left" if title == "method" else "right", no_wrap=True)
     for s in summaries:
