@@ -71,6 +71,24 @@ def test_report_markdown_and_plot_files(npz, tmp_path, monkeypatch, capsys):
     assert json.loads((tmp_path / "o.json").read_text())["name"] == "ours"
 
 
+def test_the_hold_still_baseline_in_the_json_and_the_tables(npz, tmp_path, monkeypatch, capsys):
+    code, out, err = run_main(monkeypatch, capsys, npz, "--json", "--bootstrap", "0", "--markdown", tmp_path / "t.md")
+    assert code == 0, err
+    s = json.loads(out)
+    assert s["baseline"]["name"] == "hold_still" and set(s["ratio_to_baseline"]) == set(s["baseline"]) - {"name"}
+    held = s["baseline"]["mpjpe_mm"]
+    assert s["ratio_to_baseline"]["mpjpe_mm"] == pytest.approx(10.0 / held, abs=1e-6)
+    assert "hold still" in err and "ratio" in err
+    assert f"| ours | MPJPE ↓ | 10.0 | {held:.1f} | {10.0 / held:.2f} |" in (tmp_path / "t.md").read_text()
+
+    bare = tmp_path / "bare.npz"
+    np.savez(bare, pred=np.zeros((2, 3, 21, 3)), gt=np.zeros((2, 3, 21, 3)))
+    code, out, err = run_main(monkeypatch, capsys, bare, "--json", "--bootstrap", "0")
+    assert code == 0 and json.loads(out)["baseline"] is None and "hold still" not in err
+    notes = [line for line in err.splitlines() if "baseline" in line]
+    assert notes == ["warning: bare: baseline is null: no state in the input (a keypoint file without state_keypoints)"]
+
+
 @needs_exe
 def test_several_inputs_with_names_and_a_store_from_stdin(npz, tmp_path):
     rng = np.random.default_rng(1)

@@ -126,7 +126,7 @@ def test_every_sample_invalid_gives_nulls_with_reasons():
     s = evaluate(from_arrays(np.full_like(gt, np.nan), gt), bootstrap=10)
     assert s["n_invalid"] == 2
     assert all(s[key] is None and s["ci95"][key] is None for key in HEADLINE)
-    assert set(s["null_reasons"]) == set(HEADLINE)
+    assert set(s["null_reasons"]) == {*HEADLINE, "baseline"}  # baseline: no state in the input
 
 
 def test_bootstrap_is_seeded_and_brackets_the_value():

@@ -1,4 +1,4 @@
-"""hand-metrics: d_h-o, MPJPE, MWTE and PCK-AUC for predicted hand trajectories.
+"""hand-metrics: d_h-o, MPJPE, MWTE and PCK-AUC for predicted hand trajectories, beside the hold-still baseline.
 
 ``evaluate(source)`` is the API the other tools call; ``hand-metrics`` (``hand_metrics.cli``) is its CLI.
 """

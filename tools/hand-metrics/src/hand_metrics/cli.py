@@ -12,7 +12,7 @@ from advdex_common.cli import emit, fail, note, paths_from_args_or_stdin, run_cl
 from advdex_common.errors import InputError
 from advdex_common.files import check_new, write_json
 from hand_metrics import evaluate
-from hand_metrics.report import default_report_path, rich_table, write_markdown, write_plot
+from hand_metrics.report import default_report_path, rich_baseline_table, rich_table, write_markdown, write_plot
 
 EXIT_INVALID = 3  # predictions with NaN / Inf, without --allow-invalid
 
@@ -23,7 +23,10 @@ def _stem(source: str) -> str:
     return default_report_path(source).name.removesuffix(".metrics.json")
 
 
-@app.command(help="d_h-o, MPJPE (abs / root-relative / PA), MWTE and PCK-AUC of predicted hand trajectories.")
+@app.command(
+    help="d_h-o, MPJPE (abs / root-relative / PA), MWTE, joint-angle error and PCK-AUC of predicted hand trajectories, "
+    "beside the hold-still baseline (the state repeated over the chunk) and the ratio model / baseline."
+)
 def hand_metrics(
     inputs: list[str] | None = typer.Argument(
         None, help="prediction stores (.zarr, .zarr.zip, URL) or keypoint files (.npz); stdin when omitted or -"
@@ -60,6 +63,9 @@ def hand_metrics(
     if not quiet:
         console = stderr if stderr.is_terminal else Console(stderr=True, width=160)  # logs: no folded columns
         console.print(rich_table(summaries))
+        compared = rich_baseline_table(summaries)
+        if compared is not None:
+            console.print(compared)
         for s in summaries:
             for key, reason in s["null_reasons"].items():
                 note(f"warning: {s['name']}: {key} is null: {reason}")

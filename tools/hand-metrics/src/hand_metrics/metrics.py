@@ -1,5 +1,6 @@
 """The metrics: d_h-o, MPJPE (absolute, root-relative, Procrustes-aligned), MWTE, PCK-AUC, breakdowns and
-bootstrap confidence intervals, all in millimetres (the finger-joint angle error in radians).
+bootstrap confidence intervals, all in millimetres (the finger-joint angle error in radians), for the model's
+prediction and, through the same functions, for the hold-still baseline.
 
 Every headline number is a ratio of per-sample sums (error sums over counts; per keypoint for the FreiHAND
 figures), so the bootstrap resamples those sums with multinomial weights instead of recomputing anything.
@@ -13,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from advdex_common.jaas import FINGERS
+from hand_metrics import baseline
 from hand_metrics.distance import min_distances
 from hand_metrics.inputs import N_KEYPOINTS, HandKeypoints
 from hand_metrics.procrustes import align
@@ -25,6 +27,8 @@ SCALARS = (
 )  # fmt: skip
 PER_KEYPOINT = ("mpjpe_kp_mean_mm", "auc_0_50", "auc_0_50_pa")
 HEADLINE = SCALARS + PER_KEYPOINT
+# The hold-still hand never moves: its d_h-o is d_h-o init (up to the first frame's mask), which the summary has.
+COMPARED = tuple(key for key in HEADLINE if key not in ("d_ho_mm", "d_ho_init_mm"))
 FINGER_KEYPOINTS = {finger: slice(1 + 4 * i, 5 + 4 * i) for i, finger in enumerate(FINGERS)}
 _BOOTSTRAP_BLOCK = 100
 
@@ -106,6 +110,11 @@ def _groups(labels: np.ndarray | None, sums, counts, invalid) -> dict | None:
         out[str(label)] = {key: _num(values[key]) for key in HEADLINE}
         out[str(label)] |= {"n_samples": int(rows.sum()), "n_invalid": int(invalid[rows].sum())}
     return out
+
+
+def _ratio(model: float, held: float) -> float | None:
+    """model / baseline; None where either is undefined or the baseline is 0 (NaN > 0 is False)."""
+    return _num(model / held) if held > 0 else None
 
 
 @dataclass(frozen=True)
@@ -211,34 +220,51 @@ def _sample_sums(e: _Errors, d_ho: np.ndarray, d_ho_init: np.ndarray) -> tuple[n
     return sums, counts
 
 
-def _explain_nulls(null_reasons: dict, data: HandKeypoints, values: dict) -> None:
-    """Add the reason of every null headline value to ``null_reasons``."""
+def _comparison(values: list[dict[str, np.ndarray]]) -> dict:
+    """The hold-still baseline's headline values and the model's ratios to them; null without a baseline."""
+    if len(values) == 1:
+        return {"baseline": None, "ratio_to_baseline": None}
+    model, held = values
+    return {
+        "baseline": {"name": baseline.NAME} | {key: _num(held[key]) for key in COMPARED},
+        "ratio_to_baseline": {key: _ratio(model[key], held[key]) for key in COMPARED},
+    }
+
+
+def _explain_nulls(null_reasons: dict, data: HandKeypoints, values: dict, no_baseline: str | None) -> None:
+    """Add the reason of every null headline value and of a missing baseline to ``null_reasons``."""
     if data.angles is None:
         null_reasons["joint_angle_err_rad"] = "no finger-joint angles in the input (a keypoint file has keypoints only)"
     for key in HEADLINE:
         if not np.isfinite(values[key]):
             null_reasons.setdefault(key, "no valid entries (every keypoint masked or every sample invalid)")
+    if no_baseline:
+        null_reasons["baseline"] = no_baseline
 
 
 def evaluate_keypoints(data: HandKeypoints, *, bootstrap: int = 1000, seed: int = 0, name: str | None = None) -> dict:
     """Every metric of ``data`` as a JSON-ready summary (distances in mm, ``None`` where undefined with its
-    reason in ``null_reasons``); see docs/hand-metrics.md for the definitions."""
+    reason in ``null_reasons``), the hold-still baseline's beside them; see docs/hand-metrics.md."""
     m = data.valid.shape[0]
     invalid = _invalid_samples(data)
+    no_baseline = baseline.why_no_hold_still(data, invalid)
+    predictions = [data] if no_baseline else [data, baseline.hold_still(data)]
     with ThreadPoolExecutor(1) as pool:  # the KD-trees run beside the array work
         distances = pool.submit(_hand_object_distances, data, data.pred, _counted(data, invalid), invalid)
-        e = _errors(data, invalid)
+        errors = [_errors(p, invalid) for p in predictions]
         d_ho, d_ho_init, null_reasons = distances.result()
-    sums, counts = _sample_sums(e, d_ho, d_ho_init)
-    values = _finish(sums.sum(0), counts.sum(0))
-    _explain_nulls(null_reasons, data, values)
+    stats = [_sample_sums(errors[0], d_ho, d_ho_init)]
+    stats += [_sample_sums(e, np.full(m, np.nan), d_ho_init) for e in errors[1:]]  # the baseline: no d_h-o
+    values = [_finish(sums.sum(0), counts.sum(0)) for sums, counts in stats]
+    _explain_nulls(null_reasons, data, values[0], no_baseline)
+    (sums, counts), e = stats[0], errors[0]
     ci = _bootstrap_ci(sums, counts, bootstrap, seed) if bootstrap > 0 else {}
 
     steps = (e.err * e.valid).sum((0, 2, 3)), e.valid.sum((0, 2, 3))
     wrist_steps = (e.err[..., 0] * e.valid[..., 0]).sum((0, 2)), e.valid[..., 0].sum((0, 2))
     n_frame = e.valid.sum(-1)
     summary = {"name": name, "input": data.source}
-    summary |= {key: _num(values[key]) for key in HEADLINE}
+    summary |= {key: _num(values[0][key]) for key in HEADLINE}
     summary |= {
         "n_samples": int(m),
         "n_invalid": int(invalid.sum()),
@@ -264,4 +290,4 @@ def evaluate_keypoints(data: HandKeypoints, *, bootstrap: int = 1000, seed: int 
         },
         "bootstrap": {"n": int(bootstrap), "seed": int(seed)},
     }
-    return summary
+    return summary | _comparison(values)

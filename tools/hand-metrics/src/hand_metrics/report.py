@@ -21,6 +21,10 @@ COLUMNS = (
     ("auc_0_50", "AUC", "{:.3f}"),
     ("auc_0_50_pa", "PA-AUC", "{:.3f}"),
 )
+ARROWS = {"d_ho_init_mm": ""} | {key: " ↑" for key in ("auc_0_50", "auc_0_50_pa")}  # the rest: " ↓"
+BASELINE_TITLE = "model vs. holding still"
+BASELINE_NOTE = "ratio = model / hold still: below 1 the model beats holding still (above 1 for ↑)"
+BASELINE_HEADER = ("method", "metric", "model", "hold still", "ratio")
 
 
 def default_report_path(source: str) -> Path:
@@ -34,14 +38,27 @@ def default_report_path(source: str) -> Path:
     return parent / f"{name}.metrics.json"
 
 
+def _format(value: float | None, fmt: str) -> str:
+    return "n/a" if value is None else fmt.format(value)
+
+
 def _cell(summary: dict, key: str, fmt: str, ci: bool) -> str:
-    value = summary[key]
-    if value is None:
-        return "n/a"
     low_high = summary["ci95"].get(key)
     if not ci or low_high is None:
-        return fmt.format(value)
-    return f"{fmt.format(value)} [{fmt.format(low_high[0])}, {fmt.format(low_high[1])}]"
+        return _format(summary[key], fmt)
+    return f"{fmt.format(summary[key])} [{fmt.format(low_high[0])}, {fmt.format(low_high[1])}]"
+
+
+def _baseline_rows(summaries: list[dict]) -> list[list[str]]:
+    """Per input with a baseline and per compared metric: method, metric, model, hold still, ratio."""
+    rows = []
+    for s in summaries:
+        ratios = s["ratio_to_baseline"] or {}
+        for key, title, fmt in COLUMNS:
+            if key in ratios:
+                cells = [_format(s[key], fmt), _format(s["baseline"][key], fmt), _format(ratios[key], "{:.2f}")]
+                rows.append([s["name"], f"{title}{ARROWS.get(key, ' ↓')}", *cells])
+    return rows
 
 
 def rich_table(summaries: list[dict]) -> Table:
@@ -58,14 +75,45 @@ def rich_table(summaries: list[dict]) -> Table:
     return table
 
 
+def rich_baseline_table(summaries: list[dict]) -> Table | None:
+    """The model beside the hold-still baseline, with their ratio; None when no input has a baseline."""
+    rows = _baseline_rows(summaries)
+    if not rows:
+        return None
+    table = Table(title=BASELINE_TITLE, caption=BASELINE_NOTE)
+    for title in BASELINE_HEADER:
+        table.add_column(title, justify="left" if title in ("method", "metric") else "right", no_wrap=True)
+    for row in rows:
+        table.add_row(*row)
+    return table
+
+
+def _markdown_row(cells: list[str]) -> str:
+    return "| " + " | ".join(cells) + " |"
+
+
+def _markdown_lines(header: list[str], rows: list[list[str]], text_columns: int) -> list[str]:
+    """A Markdown table: the first ``text_columns`` columns left-aligned, the numbers centred."""
+    rule = "|" + "|".join(["---"] * text_columns + [":-:"] * (len(header) - text_columns)) + "|"
+    return [_markdown_row(header), rule, *map(_markdown_row, rows)]
+
+
 def markdown_table(summaries: list[dict]) -> str:
-    """A Markdown table of the headline numbers (arrows: lower / higher is better), CI in brackets."""
-    arrows = {"d_ho_init_mm": ""} | {key: " ↑" for key in ("auc_0_50", "auc_0_50_pa")}
-    header = ["Method", *(f"{title}{arrows.get(key, ' ↓')}" for key, title, _ in COLUMNS), "n"]
-    lines = ["| " + " | ".join(header) + " |", "|" + "|".join(["---"] + [":-:"] * (len(header) - 1)) + "|"]
-    for s in summaries:
-        cells = [_cell(s, key, fmt, ci=True) for key, _, fmt in COLUMNS]
-        lines.append("| " + " | ".join([s["name"], *cells, str(s["n_samples"])]) + " |")
+    """A Markdown table of the headline numbers (arrows: lower / higher is better), CI in brackets; then the
+    model beside the hold-still baseline where an input has one."""
+    header = ["Method", *(f"{title}{ARROWS.get(key, ' ↓')}" for key, title, _ in COLUMNS), "n"]
+    rows = [
+        [s["name"], *(_cell(s, key, fmt, ci=True) for key, _, fmt in COLUMNS), str(s["n_samples"])] for s in summaries
+    ]
+    lines = _markdown_lines(header, rows, text_columns=1)
+    compared = _baseline_rows(summaries)
+    if compared:
+        lines += [
+            "",
+            f"{BASELINE_TITLE}; {BASELINE_NOTE}:",
+            "",
+            *_markdown_lines(list(BASELINE_HEADER), compared, text_columns=2),
+        ]
     return "\n".join(lines) + "\n"
 
 
