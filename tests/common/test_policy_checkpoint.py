@@ -98,6 +98,35 @@ def test_overfit_a_tiny_store(trained, windows):
     assert error.mean() < 0.35, error.mean()  # in standard deviations of each slot
 
 
+def test_the_overfit_policy_beats_holding_still(trained, windows):
+    """On the windows it learned, the sampled chunks are far closer to the actions than the trivial baseline, the
+    state repeated over the chunk."""
+    model, _, _ = trained
+    _, batch = windows
+    active = batch["action_mask"] & ~batch["is_pad"][..., None]
+    hold = batch["state"][:, None].expand_as(batch["action"])
+    model_error = (sample(model, batch) - batch["action"]).abs()[active].mean()
+    hold_error = (hold - batch["action"]).abs()[active].mean()
+    assert model_error < 0.3 * hold_error, (model_error, hold_error)
+
+
+def test_the_chunk_depends_on_the_image_and_on_the_state(trained, windows):
+    """With the sampler's noise fixed, another image (through z_t) or another state (s_t) changes the action
+    expert's output, the normalised chunk before the state is added back to relative offsets: it reads both."""
+    model, _, _ = trained
+    _, batch = windows
+    noise = torch.randn(len(batch["state"]), model.config.horizon, 108, generator=torch.Generator().manual_seed(0))
+    mask = model.action_mask(batch["state_mask"], batch["state_mask"])
+
+    def output(images, state):
+        z = model.encode(images, batch["instruction"])
+        return model.denoise(z, model.state_input(state, batch["state_mask"]), mask, noise=noise)[:, :, :9]
+
+    base = output(batch["image"], batch["state"])
+    for other in (output(batch["image"].flip(0), batch["state"]), output(batch["image"], batch["state"] + 0.3)):
+        assert (other - base).abs().mean() > 0.05, (other - base).abs().mean()  # in standard deviations
+
+
 def test_save_load_same_predictions(trained, windows, tmp_path):
     model, _, _ = trained
     _, batch = windows
