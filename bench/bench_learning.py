@@ -36,7 +36,9 @@ VARIANTS = {  # name -> extra advdex-train arguments
     "eps": ["--set", "policy.prediction=eps"],
 }
 TARGETS = {"train_ratio": 0.5, "held_ratio": 0.8, "success": 0.6, "multitask_success": 0.4}
-RATIOS = ("wrist_position_chunk_mm", "finger_joint_rad")  # the hand-metrics figures the targets are set on
+# the hand-metrics figures the targets are set on (wrist over the chunk, finger joints) and the wrist at t+1
+FIGURES = ("mwte_mm", "joint_angle_err_rad", "mwte_step1_mm")
+RATIOS = FIGURES[:2]
 
 
 def sh(command: str, log: Path | None = None) -> str:
@@ -81,9 +83,9 @@ def open_loop(work: Path, checkpoint: Path, store: Path, name: str, log: Path) -
     """hand-metrics' figures of the checkpoint's chunks at every 5th frame of ``store`` and of holding still."""
     predictions = stage(work / f"{name}.pred.zarr", f"advdex-eval predict --ckpt {checkpoint} {store} --every 5 "
                                                     f"--out {work / f'{name}.pred.zarr'} --quiet", log)  # fmt: skip
-    report = json.loads(sh(f"hand-metrics {predictions} --json --quiet", log))
-    return {key: {"model": report["joint"][key], "hold_still": report["baseline"][key],
-                  "ratio": report["ratio_to_baseline"][key]} for key in RATIOS}  # fmt: skip
+    report = json.loads(sh(f"hand-metrics {predictions} --json --bootstrap 0 --overwrite --quiet", log))
+    return {key: {"model": report[key], "hold_still": report["baseline"][key],
+                  "ratio": report["ratio_to_baseline"][key]} for key in FIGURES}  # fmt: skip
 
 
 def closed_loop(work: Path, policy: str, tasks: list[str], name: str, log: Path) -> dict:
@@ -120,8 +122,8 @@ def checks(record: dict, multitask: bool) -> dict:
     """Each target of the issue, met or not, from the measured figures."""
     out = {}
     for split, limit in (("train", TARGETS["train_ratio"]), ("held", TARGETS["held_ratio"])):
-        for key, figure in record[f"open_loop_{split}"].items():
-            out[f"{split}_{key}_ratio<={limit}"] = figure["ratio"] <= limit
+        for key in RATIOS:
+            out[f"{split}_{key}_ratio<={limit}"] = record[f"open_loop_{split}"][key]["ratio"] <= limit
     rates = record["success"].values()
     if multitask:
         out[f"mean_success>={TARGETS['multitask_success']}"] = sum(rates) / len(rates) >= TARGETS["multitask_success"]

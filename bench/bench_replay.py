@@ -1,0 +1,66 @@
+"""Replay ceilings: for every task and embodiment, N scripted demonstrations recorded by ``advdex-eval demos``,
+converted by ``jaas-map`` and played back from their own initial states by ``advdex-eval replay``: the success
+rate any policy that clones the store can at best reach (docs/advdex-eval.md, "Replay"). The robots' stores
+replay their recorded commands (target >= 95% each); the human hand's (glove labels, no commands) replay its next
+observed states, on the simulated human hand and on the DexH13 (the JAAS transfer ceiling).
+
+Every stage is a file under ``--work``, skipped when it exists (a killed run resumes). Prints one JSON line per
+(task, recorded on, replayed on). About 15 minutes for the 9 tasks with N = 10 on this project's 2-core CPU.
+
+    uv run python bench/bench_replay.py [--tasks all] [-n 10] [--work bench/out/replay]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+from pathlib import Path
+
+TASKS = ("grasp_single", "grasp_multi", "pour_water", "push_cube", "stack_bottle", "box_doll", "press_button",
+         "move_bottle", "tool_use")  # fmt: skip
+RUNS = (("dexh13", "dexh13", "dexh13"), ("gripper", "gripper", "gripper"), ("human", "mano", "mano"),
+        ("human", "mano", "dexh13"))  # (demos --embodiment, jaas-map --from, replay --embodiment)  # fmt: skip
+TARGET = 0.95  # the robots' stores, which replay commands
+
+
+def sh(command: str, log: Path) -> None:
+    with open(log, "a") as err:
+        subprocess.run(["bash", "-o", "pipefail", "-c", command], stdout=subprocess.DEVNULL, stderr=err, check=True)
+
+
+def ceiling(work: Path, task: str, recorded: str, source: str, replayed: str, n: int, log: Path) -> dict:
+    store = work / f"{task}-{recorded}.jaas.zarr"
+    if not store.exists():
+        sh(f"advdex-eval demos --embodiment {recorded} --task {task} -n {n} --image-size 16 --workers 2 "
+           f"--out {work / f'demos-{task}-{recorded}'} --overwrite --quiet | jaas-map --from {source} --out {store} "
+           "--overwrite --quiet", log)  # fmt: skip
+    out = work / f"replay-{task}-{recorded}-on-{replayed}"
+    if not (out / "summary.json").exists():
+        sh(f"advdex-eval replay {store} --embodiment {replayed} --workers 2 --out {out} --overwrite --quiet", log)
+    summary = json.loads((out / "summary.json").read_text())["overall"]
+    record = {"bench": "replay_ceiling", "task": task, "recorded_on": recorded, "replayed_on": replayed,
+              "actions": "next states" if source == "mano" else "commands", "n": summary["n_trials"],
+              "success_rate": summary["success_rate"], "ci95": summary["ci95"]}  # fmt: skip
+    if source != "mano":
+        record["target_met"] = summary["success_rate"] >= TARGET
+    return record
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--work", type=Path, default=Path("bench/out/replay"))
+    parser.add_argument("--tasks", default="all", help="all, or comma-separated task names")
+    parser.add_argument("-n", type=int, default=10, help="demonstrations per task and embodiment")
+    args = parser.parse_args()
+    args.work.mkdir(parents=True, exist_ok=True)
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    for task in TASKS if args.tasks == "all" else args.tasks.split(","):
+        for recorded, source, replayed in RUNS:
+            print(json.dumps(ceiling(args.work, task, recorded, source, replayed, args.n, args.work / "log.txt")),
+                  flush=True)  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
