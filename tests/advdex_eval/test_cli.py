@@ -86,7 +86,7 @@ def test_bad_names_and_values_are_one_line_listing_the_valid_ones(monkeypatch, c
         (["--tasks", "fly"], "or a group (seen, human, all)"),
         (["--embodiment", "robot"], "unknown embodiment 'robot'; expected one of dexh13, mano, gripper"),
         (["--variant", "dark"], "unknown variant 'dark'; expected one of default, unseen_objects"),
-        (["--policy", "smart"], "unknown policy 'smart' (no such name or checkpoint directory); expected random, "
+        (["--policy", "smart"], "unknown policy 'smart' (no such name or checkpoint directory); expected hold, random, "
                                 "replay:STORE, scripted, a checkpoint directory, - (a checkpoint directory on stdin)"),
         (["--trials", "21"], "--trials must be in 1..20"),
         (["--shard", "2/2"], "--shard 2/2: expected 0 <= I < N"),

@@ -221,7 +221,7 @@ def test_policy_names_resolve_or_list_the_valid_ones(tmp_path):
     replay = resolve_policy("replay:demos.zarr")
     assert replay.argument == "demos.zarr" and replay.label == "replay:demos.zarr"
     assert resolve_policy(str(tmp_path)).target.endswith(":checkpoint_policy")
-    with pytest.raises(InputError, match="unknown policy .nope.*random, replay:STORE, scripted, a checkpoint dir"):
+    with pytest.raises(InputError, match="unknown policy .nope.*hold, random, replay:STORE, scripted, a checkpoint dir"):
         resolve_policy("nope")
     for bad in ("replay", "replay:", "random:x"):
         with pytest.raises(InputError, match="expected"):
@@ -307,6 +307,29 @@ def test_replay_plays_the_task_s_episode_back_in_time(tmp_path):
     assert mask.shape == (16, 108) and mask[:, :9].all()
     with pytest.raises(InputError, match="no episode of task reach_c to replay; the store has reach_a, reach_b"):
         ReplayPolicy(PolicyContext("dexh13", ("reach_a", "reach_c"), 10.0, 0), url)
+
+
+def test_replay_gives_the_recorded_commands_of_the_trial_s_own_episode(tmp_path):
+    from advdex_common.store import Episode, write_store
+    from advdex_common.store.origin import SimOrigin
+    from advdex_eval.runner.policies import ReplayPolicy
+    from advdex_eval.tasks import TrialSpec
+
+    episodes = []
+    for k in range(2):
+        data = np.zeros((30, 108), np.float32)
+        data[:, 0] = np.arange(30) + 100 * k
+        mask = np.zeros((30, 108), bool)
+        mask[:, :9] = True
+        origin = str(SimOrigin("reach", "default", k, 7 + k))
+        episodes.append(Episode(jaas=data, jaas_mask=mask, native=data[:, :19], domain="dexh13", task="reach",
+                                instruction="reach", action=data + 0.5, action_mask=mask, origin=origin))  # fmt: skip
+    url = write_store(str(tmp_path / "demos.zarr"), episodes, embodiment="dexh13", fps=10.0)
+    policy = ReplayPolicy(PolicyContext("dexh13", ("reach",), 10.0, 0), url)
+    policy.bind_env(type("Env", (), {"spec": TrialSpec("reach", 1, 8, "default")})())
+    policy.reset("reach", "reach")
+    chunk, _ = policy.act({"time": 2.0})  # frame 20 of episode 1: its commands from frame 20 on
+    assert chunk[:, 0].tolist() == [120.5 + k for k in range(9)] + [129.5] * 7
 
 
 # --- workers, faults, reproducibility, shards -------------------------------------------------------------------

@@ -86,9 +86,9 @@ class RandomPolicy:
 
 
 class ReplayPolicy:
-    """Plays a demonstration of a JAAS store back, open loop: at time t the chunk is the episode's actions
-    (``JaasStore.actions``: the recorded commands, else the next states) of the frames at t, t + dt, ...
-    (dt = 1 / control rate), its last frame's held past the end. The episode is the store's episode that starts
+    """Plays a demonstration of a JAAS store back, open loop: the target of the control step that starts at
+    time t is the episode's recorded command at t where the store has commands (docs/store.md, "Actions"),
+    else its state at t + dt (dt = 1 / control rate), the last frame's held past the end. The episode is the store's episode that starts
     from the trial's own initial state when the store records one (``meta/episode_origin``, as ``advdex-eval
     replay`` runs it), else one of the store's episodes of the trial's task, picked by the trial's seed. Needs
     a store in the world frame."""
@@ -124,10 +124,14 @@ class ReplayPolicy:
         choices = self.episodes[task]
         episode = self.own if self.own is not None else choices[int(self.rng.integers(len(choices)))]
         rows = self.store.episode_slice(episode)
-        action, mask = self.store.actions()
+        if self.store.has_actions:
+            action, mask = self.store.actions()
+        else:
+            action, mask = self.store.load("jaas"), self.store.load("jaas_mask")
         self.action, self.mask = action[rows], mask[rows]
 
     def act(self, observation: Mapping) -> tuple[np.ndarray, np.ndarray]:
-        times = float(observation["time"]) + self.dt * np.arange(self.horizon)
+        ahead = 0 if self.store.has_actions else 1  # a command is given at t; a state is reached at t + dt
+        times = float(observation["time"]) + self.dt * np.arange(ahead, ahead + self.horizon)
         frames = np.clip(np.rint(times * self.store.fps).astype(int), 0, len(self.action) - 1)
         return self.action[frames].astype(np.float32), self.mask[frames]
