@@ -221,7 +221,7 @@ def test_policy_names_resolve_or_list_the_valid_ones(tmp_path):
     replay = resolve_policy("replay:demos.zarr")
     assert replay.argument == "demos.zarr" and replay.label == "replay:demos.zarr"
     assert resolve_policy(str(tmp_path)).target.endswith(":checkpoint_policy")
-    with pytest.raises(InputError, match="unknown policy .nope.*hold, random, replay:STORE, scripted, a checkpoint dir"):
+    with pytest.raises(InputError, match="unknown policy .nope.*hold, random, replay:STORE, scripted, a checkpoint"):
         resolve_policy("nope")
     for bad in ("replay", "replay:", "random:x"):
         with pytest.raises(InputError, match="expected"):
