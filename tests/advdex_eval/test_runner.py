@@ -18,14 +18,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from advdex_common import jaas
+from advdex_common import jaas, threads
 from advdex_common.errors import InputError
 from advdex_eval.runner.execute import checked_action, run_trial
 from advdex_eval.runner.plan import Trial, build_plan, parse_shard, select_tasks, shard
 from advdex_eval.runner.registry import PolicyContext, PolicySpec, resolve_policy
 from advdex_eval.runner.results import markdown_table, merge, read_results, wilson
 from advdex_eval.runner.run import evaluate
-from advdex_eval.runner.workers import WorkerConfig, run_pool
+from advdex_eval.runner.workers import WorkerConfig, run_pool, worker_threads
 
 ROOT = Path(__file__).resolve().parents[2]
 HERE = "tests.advdex_eval.test_runner"
@@ -226,6 +226,14 @@ def test_policy_names_resolve_or_list_the_valid_ones(tmp_path):
     for bad in ("replay", "replay:", "random:x"):
         with pytest.raises(InputError, match="expected"):
             resolve_policy(bad)
+
+
+def test_trial_and_demonstration_workers_take_their_share_of_the_cores(monkeypatch):
+    monkeypatch.setattr(threads, "usable_cores", lambda: 8)
+    monkeypatch.delenv("OMP_NUM_THREADS", raising=False)
+    assert [worker_threads(w) for w in (1, 2, 3, 16)] == [8, 4, 2, 1]
+    monkeypatch.setenv("OMP_NUM_THREADS", "1")  # the user's (or scheduler's) figure per process
+    assert worker_threads(1) == 1
 
 
 # --- one trial --------------------------------------------------------------------------------------------------

@@ -98,6 +98,35 @@ def test_recipes(monkeypatch, capsys):
     assert recipes["no-adv"]["train"]["adv_weight"] == 0 and recipes["no-omnishare"]["exclude"] == ["human_glove"]
 
 
+@pytest.mark.parametrize(("threads", "omp"), [(1, "2"), (2, "1")])
+def test_threads_set_torchs_thread_count_for_the_training_steps(monkeypatch, capsys, stores, tmp_path, threads, omp):
+    import torch
+
+    from advdex_train.loop import Trainer
+
+    seen, step = [], Trainer._train_step
+
+    def counting_step(self, *args):
+        seen.append(torch.get_num_threads())
+        return step(self, *args)
+
+    monkeypatch.setattr(Trainer, "_train_step", counting_step)
+    monkeypatch.setenv("OMP_NUM_THREADS", omp)  # --threads wins over it
+    before = torch.get_num_threads()
+    args = tiny_args(stores["gripper"], steps=2, out=tmp_path / "t", extra=["--threads", str(threads)])
+    code, _, err = run_main(monkeypatch, capsys, *[a for a in args if a != "--quiet"])
+    assert code == 0, err
+    assert seen == [threads, threads] and f", {threads} threads, from step 0" in err
+    assert torch.get_num_threads() == before  # the caller's own count comes back
+    assert json.loads((tmp_path / "t" / "config.json").read_text())["train"]["threads"] == threads
+
+
+def test_bad_threads_are_one_line_and_exit_2(monkeypatch, capsys, stores, tmp_path):
+    code, _, err = run_main(monkeypatch, capsys, *tiny_args(stores["gripper"], out=tmp_path / "t",
+                                                            extra=["--threads", "0"]))  # fmt: skip
+    assert code == 2 and err.strip() == "error: --threads must be a positive integer, got 0"
+
+
 def test_vitra_style_pretrains_on_human_video_only(monkeypatch, capsys, stores, tmp_path):
     args = tiny_args(stores["human_video"], stores["gripper"], steps=2, out=tmp_path / "v",
                      extra=["--recipe", "vitra-style"])  # fmt: skip

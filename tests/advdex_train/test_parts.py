@@ -8,7 +8,9 @@ import pytest
 import torch
 from tests.advdex_train.conftest import make_store, run_main, tiny_args
 
+from advdex_common import threads
 from advdex_common.errors import InputError
+from advdex_train import distributed
 from advdex_train.config import MixtureEntry, TrainConfig, parse_sets
 from advdex_train.data import draw, prepare
 from advdex_train.diagnostics import linear_probe, silhouette
@@ -124,3 +126,22 @@ def test_fsspec_store_url(monkeypatch, capsys, tmp_path):
     code, out, err = run_main(monkeypatch, capsys, *tiny_args(url, steps=2, out=tmp_path / "m"))
     assert code == 0, err
     assert json.loads((tmp_path / "m" / "config.json").read_text())["mixture"][0]["url"] == url
+
+
+@pytest.mark.parametrize(
+    ("local", "omp", "expected"),
+    [(None, None, 8),  # one process: all the cores it may use
+     ("3", None, 2),  # torchrun, 3 processes on this machine: a third each
+     ("3", "1", 2),  # torchrun's own OMP_NUM_THREADS=1 counts as unset
+     ("3", "4", 4), (None, "1", 1),  # one the user set is honoured
+     (None, "4,2", 8), (None, "0", 8), ("16", None, 1)],  # not a count: unset; at least 1
+)  # fmt: skip
+def test_a_training_process_takes_its_share_of_the_cores(monkeypatch, local, omp, expected):
+    monkeypatch.setattr(threads, "usable_cores", lambda: 8)
+    for name, value in (("LOCAL_WORLD_SIZE", local), ("OMP_NUM_THREADS", omp)):
+        if value is None:
+            monkeypatch.delenv(name, raising=False)
+        else:
+            monkeypatch.setenv(name, value)
+    assert distributed.threads(None) == expected
+    assert distributed.threads(5) == 5  # --threads wins

@@ -22,7 +22,7 @@ from advdex_train.recipes import DEFAULT_RECIPE, RECIPES, Recipe, get_recipe
 
 COMMANDS = ("train", "recipes", "features", "tsne")
 # the settings a resumed run may change; everything else continues as saved
-RESUMABLE = ("steps", "save_every", "eval_every", "log_every", "workers", "device")
+RESUMABLE = ("steps", "save_every", "eval_every", "log_every", "workers", "threads", "device")
 D = TrainConfig()  # the defaults the help shows
 
 app = typer.Typer(
@@ -61,6 +61,13 @@ def train_command(
     seed: Annotated[int | None, typer.Option(help=f"seed of everything; default {D.seed}")] = None,
     device: Annotated[str | None, typer.Option(help=f"auto | cpu | cuda | cuda:N; default {D.device}")] = None,
     workers: Annotated[int | None, typer.Option(help=f"data-loader processes; default {D.workers}")] = None,
+    threads: Annotated[
+        int | None,
+        typer.Option(
+            help="torch threads of each training process; default OMP_NUM_THREADS if set, else the cores / "
+            "the training processes on this machine (loader processes: 1 each)"
+        ),
+    ] = None,
     augment: Annotated[
         bool | None, typer.Option("--augment/--no-augment", help="image augmentation; default on")
     ] = None,
@@ -74,7 +81,7 @@ def train_command(
 
     given = {"steps": steps, "batch": batch, "lr": lr, "adv_weight": adv_weight, "save_every": save_every,
              "eval_every": eval_every, "log_every": log_every, "seed": seed, "device": device, "workers": workers,
-             "augment": augment, "stage": stage.value if stage else None}  # fmt: skip
+             "threads": threads, "augment": augment, "stage": stage.value if stage else None}  # fmt: skip
     given = {k: v for k, v in given.items() if v is not None}
     if resume:
         fixed = {"STORE": stores, "--mix": mix, "--recipe": recipe, "--init": init, "--set": sets}

@@ -33,6 +33,7 @@ class TrainConfig:
     device: str = "auto"  # auto | cpu | cuda | cuda:N
     augment: bool = True  # random shift + colour jitter of training images
     workers: int = 2  # data-loader processes (0 = load in the training process)
+    threads: int | None = None  # torch threads of each training process; None: its share (distributed.threads)
     stage: str = "pretrain"
     val_fraction: float = 0.1  # held-out episodes per store (probe and validation loss)
     probe_windows: int = 512  # windows per split for the linear probe
@@ -48,6 +49,9 @@ class TrainConfig:
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 0:
                 raise InputError(f"train.{name} must be a non-negative integer, got {value!r}")
+        if self.threads is not None and (not isinstance(self.threads, int) or isinstance(self.threads, bool)
+                                         or self.threads < 1):  # fmt: skip
+            raise InputError(f"--threads must be a positive integer, got {self.threads!r}")
         for name in ("lr", "backbone_lr_scale", "weight_decay", "grad_clip", "adv_weight"):
             value = getattr(self, name)
             if not isinstance(value, int | float) or isinstance(value, bool) or not math.isfinite(value) or value < 0:

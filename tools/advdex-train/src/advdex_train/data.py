@@ -114,12 +114,14 @@ def loader(batches: StepBatches, start: int, stop: int, workers: int, pin_memory
         prefetch_factor=4 if workers else None,
         persistent_workers=workers > 0,
         pin_memory=pin_memory,
-        worker_init_fn=_ignore_signals,
+        worker_init_fn=_init_worker,
     )
 
 
-def _ignore_signals(_: int) -> None:
+def _init_worker(_: int) -> None:
     """Workers leave SIGINT / SIGTERM (a Ctrl-C reaches the whole process group) to the training process, which
-    finishes its step, saves a checkpoint and stops them."""
+    finishes its step, saves a checkpoint and stops them; and each takes one torch thread, its share beside the
+    training process (torch's worker loop sets 1 as well today: this states the project's rule, not its luck)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    torch.set_num_threads(1)

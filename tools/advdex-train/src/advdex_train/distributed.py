@@ -10,6 +10,7 @@ import torch
 import torch.distributed as dist
 
 from advdex_common.policy.device import pick_device
+from advdex_common.threads import core_share, omp_threads
 
 
 @dataclass(frozen=True)
@@ -37,6 +38,20 @@ def setup(device: str) -> Dist:
             torch.cuda.set_device(target)
         dist.init_process_group("nccl" if target.type == "cuda" else "gloo")
     return Dist(rank, world, target)
+
+
+def threads(requested: int | None) -> int:
+    """torch's intra-op threads for this training process: ``requested`` (--threads), else OMP_NUM_THREADS when
+    the user set it, else the usable cores shared among the training processes of this machine (torchrun's
+    LOCAL_WORLD_SIZE, else 1). torchrun puts OMP_NUM_THREADS=1 into every process when it starts several and
+    finds none set; that 1 would leave all but one core per process idle, so there it counts as unset."""
+    if requested is not None:
+        return requested
+    local = int(os.environ.get("LOCAL_WORLD_SIZE", "1"))
+    omp = omp_threads()
+    if omp is not None and not (local > 1 and omp == 1):
+        return omp
+    return core_share(local)
 
 
 def teardown(info: Dist) -> None:

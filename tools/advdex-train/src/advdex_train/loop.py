@@ -70,9 +70,12 @@ class Diverged(RuntimeError):
 def train(run: Run) -> Outcome:
     """Train (in every process of a torchrun job) and return the final or interrupted checkpoint."""
     info = distributed.setup(run.train.device)
+    previous = torch.get_num_threads()
+    torch.set_num_threads(distributed.threads(run.train.threads))  # this process's share of the cores
     try:
         return Trainer(run, info).fit()
     finally:
+        torch.set_num_threads(previous)  # an in-process caller (a test, a notebook) keeps its own
         distributed.teardown(info)
 
 
@@ -151,7 +154,7 @@ class Trainer:
         size = sum(p.numel() for p in self.model.parameters()) / 1e6
         note(f"advdex-train: recipe {run.recipe.name}, stage {cfg.stage}, {len(self.mixture.sources)} stores, "
              f"domains {shares} (discriminator weights), {size:.2f}M parameters, {info.world} x {info.device}, "
-             f"from step {self.step}", quiet=quiet)  # fmt: skip
+             f"{torch.get_num_threads()} threads, from step {self.step}", quiet=quiet)  # fmt: skip
 
     # ---- the loop -------------------------------------------------------------------------------------------
 

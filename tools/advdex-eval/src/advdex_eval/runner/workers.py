@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from advdex_common.errors import InputError
+from advdex_common.threads import thread_share
 from advdex_eval.runner.execute import error_record, run_trial
 from advdex_eval.runner.plan import Trial
 from advdex_eval.runner.registry import PolicyContext, PolicySpec, build_policy
@@ -283,5 +284,6 @@ def _check(w: _Worker, timeout_s: float) -> tuple[dict | None, bool]:
 
 
 def worker_threads(workers: int) -> int:
-    """Torch threads per worker: the cores shared out."""
-    return max(1, (os.cpu_count() or 1) // max(1, workers))
+    """Torch threads per worker: OMP_NUM_THREADS when set, else the usable cores shared out among the workers
+    (docs/conventions.md, "Threads")."""
+    return thread_share(workers)
