@@ -216,6 +216,9 @@ def test_a_scripted_gripper_pours_the_water():
     gripper.go(over, 0.0, 20)
     assert env.task.balls_in_bowl(env.model, env.data, env.info) == 0
     gripper.go(over, 0.0, 20, tilt=side * 2.2)  # the cup's opening turns toward the bowl
+    # held there 1 s while the balls still flow out: ended as the tilt did, the first 8 trials of the protocol
+    # poured 15-18 of 30 (15 needed), and 13-22 with the arm's and jaw's speed limits; held, 23-29
+    gripper.go(over, 0.0, 10, tilt=side * 2.2)
     assert env.success() == (True, None)
 
 

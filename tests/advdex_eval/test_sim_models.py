@@ -22,6 +22,7 @@ from advdex_common.kinematics import JOINT_RANGES, KEYPOINT_NAMES, canonical_han
 from advdex_eval.sim import (
     EMBODIMENTS,
     IMPRATIO,
+    PANDA,
     SKIN_TONES,
     TIMESTEP,
     HandModel,
@@ -272,6 +273,94 @@ def test_wrist_follows_10_hz_commands_within_a_centimetre():
         mujoco.mj_step(model, data, nstep=STEPS_PER_CONTROL)
         errors.append(np.linalg.norm(hand.read_native(data)[0:3] - native[0:3]))
     assert max(errors) < 0.01
+
+
+# --- motion limits (sim.limits): the wrist as a Panda's end effector, the fingers at their actuators' speed --------
+
+PERIOD = STEPS_PER_CONTROL * TIMESTEP  # one control step, 0.1 s
+FINGER_SPEEDS = {"dexh13": 4.0, "mano": 6.0, "gripper": 0.2}  # rad/s (gripper: m/s of width), the descriptions'
+
+
+def test_the_arm_limits_clip_a_jumping_target():
+    # a target 1 m away at every step: from rest the arm gains at most 13 m/s^2 x 0.1 s, then moves at 1.7 m/s
+    model, data, hand = compiled("dexh13")
+    hand.set_native(data, np.zeros(19))
+    jump = np.zeros(19)
+    jump[0] = 1.0
+    moves, speeds = [], []
+    for _ in range(4):
+        before = data.mocap_pos[hand.mocap].copy()
+        clipping = hand.drive(model, data, jump, STEPS_PER_CONTROL)
+        assert clipping.clipped and clipping.finger_speed == 0
+        # requested / allowed: the metres left to go over the 0.17 m a step may go
+        assert clipping.wrist_speed == pytest.approx((1.0 - before[0]) / (PANDA.speed * PERIOD), rel=1e-6)
+        moves.append(np.linalg.norm(data.mocap_pos[hand.mocap] - before))
+        speeds.append(np.linalg.norm(data.qvel[hand.free_dof : hand.free_dof + 3]))
+    assert moves[0] == pytest.approx(PANDA.acceleration * PERIOD * PERIOD, rel=1e-6)  # 0.13 m: from rest
+    np.testing.assert_allclose(moves[1:], PANDA.speed * PERIOD, rtol=1e-9)  # 0.17 m a step: 1.7 m/s
+    assert max(speeds) < 1.05 * PANDA.speed
+
+
+def test_the_arm_limits_clip_a_jumping_turn_and_a_reversal():
+    model, data, hand = compiled("gripper")
+    hand.set_native(data, np.zeros(7))
+    turn = np.zeros(7)
+    turn[3:6] = [0.0, 0.0, 3.0]  # 3 rad about z at once
+    for k in range(1, 4):
+        clipping = hand.drive(model, data, turn, STEPS_PER_CONTROL)
+        assert clipping.wrist_speed == pytest.approx((3.0 - PANDA.angular_speed * PERIOD * (k - 1)) / 0.25)
+        w, z = data.mocap_quat[hand.mocap][[0, 3]]  # the target turned about z by 0.25 rad a step
+        assert 2 * np.arctan2(z, w) == pytest.approx(PANDA.angular_speed * PERIOD * k, rel=1e-9)
+    # moving at 1.2 m/s (within the limits), a reversal is braked at 13 m/s^2 from the wrist's speed now
+    hand.set_native(data, np.zeros(7))
+    target = np.zeros(7)
+    for _ in range(5):
+        target[0] += 0.12
+        assert not hand.drive(model, data, target, STEPS_PER_CONTROL).clipped
+    speed = data.qvel[hand.free_dof]
+    assert speed == pytest.approx(1.2, rel=0.15)
+    target[0] -= 0.12
+    clipping = hand.drive(model, data, target, STEPS_PER_CONTROL)
+    assert clipping.wrist_acceleration == pytest.approx((speed + 1.2) / (PANDA.acceleration * PERIOD), rel=1e-3)
+    went = data.mocap_pos[hand.mocap][0] - (target[0] + 0.12)
+    assert went == pytest.approx((speed - PANDA.acceleration * PERIOD) * PERIOD, rel=1e-6)
+
+
+def test_a_slow_target_is_not_clipped_at_all():
+    # 0.3 m/s along a circle, turning at 1 rad/s, fingers at 2 rad/s: within every limit, every step ends on its
+    # command (to the ramp's rounding)
+    model, data, hand = compiled("dexh13")
+    native = np.zeros(19)
+    hand.set_native(data, native)
+    _, reference, _ = compiled("dexh13")
+    for step in range(20):
+        angle = 0.1 * (step + 1)
+        native[0:3] = 0.3 * np.array([np.sin(angle), 1 - np.cos(angle), 0.2 * angle])
+        native[3:6] = [0.0, 0.0, angle]
+        native[7] = 0.2 * (step + 1) if step < 7 else 1.4
+        clipping = hand.drive(model, data, native, STEPS_PER_CONTROL)
+        assert not clipping.clipped and max(clipping) < 0.8, clipping
+        hand.command(reference, native)
+        for ours, commanded in zip(hand.targets(data), hand.targets(reference), strict=True):
+            np.testing.assert_allclose(ours, commanded, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("embodiment", EMBODIMENTS)
+def test_finger_targets_beyond_the_actuators_speed_are_clipped(embodiment):
+    # every control asked to its upper limit in one step from 0: those further than a step's reach move by it
+    model, data, hand = compiled(embodiment)
+    np.testing.assert_array_equal(hand.limits.finger_speeds, FINGER_SPEEDS[embodiment])
+    start = hand.targets(data)
+    upper = model.actuator_ctrlrange[hand.ctrl, 1]
+    reach = FINGER_SPEEDS[embodiment] * PERIOD
+    assert (upper > reach).any()
+    (_, _, limited), clipping = hand.limits.limit(start, (*start[:2], upper), np.zeros(6), PERIOD)
+    np.testing.assert_allclose(limited, np.minimum(upper, reach), rtol=1e-12)
+    assert clipping.finger_speed == pytest.approx(upper.max() / reach) and clipping.wrist_speed == 0
+    if embodiment != "mano":  # the robots' native joints are their controls: the same through drive
+        native = np.concatenate([np.zeros(6), upper])
+        assert hand.drive(model, data, native, STEPS_PER_CONTROL) == clipping
+        np.testing.assert_allclose(hand.targets(data)[2], np.minimum(upper, reach), rtol=1e-12)
 
 
 def test_passive_dexh13_joints_follow_joint_2():

@@ -58,7 +58,8 @@ class TaskEnv:
     vector of the embodiment: the wrist pose and joint targets), runs physics_hz / control_hz physics steps and
     renders camera "main" (``image_size`` square; no image when ``render`` is False). Attributes after a reset:
     ``model``, ``data``, ``hand`` (HandModel), ``info`` (the reset's privileged dict), ``instruction``, ``spec``,
-    ``camera_shift`` (the camera's offset from its nominal pose: dx, dy, dz m, dyaw, dpitch degrees).
+    ``camera_shift`` (the camera's offset from its nominal pose: dx, dy, dz m, dyaw, dpitch degrees), ``clipping``
+    (the last step's ``sim.limits.Clipping``: how far its command asked past the arm's and fingers' limits).
 
     ``camera_jitter=(position_sd_m, angle_sd_deg)`` moves camera "main" at every reset by a draw from the spec's
     seed (its own stream: the scene is the same as without): dx, dy, dz ~ N(0, position_sd), dyaw, dpitch ~ N(0,
@@ -113,7 +114,7 @@ class TaskEnv:
         if self.rendering and self._renderer is None:
             self._renderer = OffscreenRenderer(self.model, self.image_size, self.shadows)
         self.data = mujoco.MjData(self.model)
-        self.spec = spec
+        self.spec, self.clipping = spec, None  # no control step yet
         self.camera_shift = np.asarray(LOOKS[self.variant].camera_shift, np.float64)
         if self.camera_jitter is not None:
             self._jitter_camera(spec.seed)
@@ -130,9 +131,10 @@ class TaskEnv:
         self.model.cam_pos[camera], self.model.cam_quat[camera] = camera_pose(tuple(self.camera_shift))
 
     def step(self, native) -> Observation:
-        """One control step: drive the hand to ``native`` over the physics steps (its targets ramped from the last
-        command, HandModel.drive), update the task's monitor; the observation."""
-        self.hand.drive(self.model, self.data, native, self.substeps)
+        """One control step: drive the hand to ``native`` over the physics steps (the command limited to what the
+        arm and the fingers can do, its targets ramped from the last command: HandModel.drive; ``clipping`` is
+        the step's Clipping), update the task's monitor; the observation."""
+        self.clipping = self.hand.drive(self.model, self.data, native, self.substeps)
         self.task.update(self.model, self.data, self.info)
         return self.observation()
 

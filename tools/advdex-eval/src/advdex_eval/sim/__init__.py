@@ -3,6 +3,7 @@ advdex-common's kinematic descriptions, and the mapping of their native vectors 
 (docs/sim-models.md)."""
 
 from advdex_eval.sim.hand_model import HandModel
+from advdex_eval.sim.limits import PANDA, ArmLimits, Clipping, MotionLimits
 from advdex_eval.sim.mjcf import (
     IMPRATIO,
     TIMESTEP,
@@ -21,6 +22,7 @@ from advdex_eval.sim.trees import EMBODIMENTS, hand_description, mirror_tree
 __all__ = [
     "EMBODIMENTS",
     "IMPRATIO",
+    "PANDA",
     "SKIN_TONES",
     "TIMESTEP",
     "WELD_SOLIMP",
@@ -28,7 +30,10 @@ __all__ = [
     "WRIST_JOINT",
     "WRIST_TARGET",
     "WRIST_WELD",
+    "ArmLimits",
+    "Clipping",
     "HandModel",
+    "MotionLimits",
     "hand_description",
     "hand_mjcf",
     "hand_options",

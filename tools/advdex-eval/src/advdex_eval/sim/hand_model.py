@@ -11,6 +11,7 @@ from advdex_common import jaas
 from advdex_common.embodiments import get_embodiment
 from advdex_common.embodiments.base import jaas_to_wrist, native_to_pose, wrist_to_jaas
 from advdex_common.errors import InputError
+from advdex_eval.sim.limits import PANDA, Clipping, MotionLimits, Targets
 from advdex_eval.sim.mjcf import WRIST_JOINT, WRIST_TARGET
 from advdex_eval.sim.trees import hand_description
 
@@ -54,7 +55,7 @@ class HandModel:
         self.root = find(mujoco.mjtObj.mjOBJ_BODY, tree.root)
         self.mocap = int(model.body_mocapid[find(mujoco.mjtObj.mjOBJ_BODY, WRIST_TARGET)])
         free = find(mujoco.mjtObj.mjOBJ_JOINT, WRIST_JOINT)
-        self.free_qpos = int(model.jnt_qposadr[free])
+        self.free_qpos, self.free_dof = int(model.jnt_qposadr[free]), int(model.jnt_dofadr[free])
         if self.is_mano:  # native joints = the JAAS Euler slots, one hinge each
             names = [f"{joint.replace('.', '_')}_{axis}" for joint in jaas.JOINTS for axis in "xyz"]
         else:
@@ -62,6 +63,8 @@ class HandModel:
         joints = [find(mujoco.mjtObj.mjOBJ_JOINT, name) for name in names]
         self.qpos = model.jnt_qposadr[joints]
         self.ctrl = np.array([find(mujoco.mjtObj.mjOBJ_ACTUATOR, name) for name in names])
+        # the wrist moves as a Panda's end effector can, each control at its joint's speed (the description's)
+        self.limits = MotionLimits(PANDA, np.array([tree.joint(name).velocity for name in names]))
         passive = [j for j in tree.joints if j.coupling is not None]
         self.passive_qpos = model.jnt_qposadr[[find(mujoco.mjtObj.mjOBJ_JOINT, j.name) for j in passive]]
         self.passive_driver = np.array([names.index(j.coupling.joint) for j in passive], int)
@@ -81,40 +84,47 @@ class HandModel:
         rotation, position = native_to_pose(native)
         return rotation, position, native[6:]
 
-    def _set_target(self, data: mujoco.MjData, rotation: np.ndarray, position: np.ndarray, q: np.ndarray) -> None:
+    def _targets_of(self, native) -> Targets:
+        """native -> the targets that command it: wrist position, wrist quaternion (w first), controls."""
+        rotation, position, q = self._split(native)
         quat = np.empty(4)
         mujoco.mju_mat2Quat(quat, rotation.reshape(9))
-        data.mocap_pos[self.mocap], data.mocap_quat[self.mocap] = position, quat
-        data.ctrl[self.ctrl] = q
+        return position, quat, q
+
+    def _set_target(self, data: mujoco.MjData, targets: Targets) -> None:
+        data.mocap_pos[self.mocap], data.mocap_quat[self.mocap], data.ctrl[self.ctrl] = targets
 
     def set_native(self, data: mujoco.MjData, native) -> None:
         """Teleport the hand to a pose: mocap target, free joint and joint positions (passive joints coupled),
         velocities zeroed, and the actuators commanded to hold it. Call mj_forward before reading positions."""
-        rotation, position, q = self._split(native)
-        self._set_target(data, rotation, position, q)
+        position, quat, q = targets = self._targets_of(native)
+        self._set_target(data, targets)
         data.qpos[self.free_qpos : self.free_qpos + 3] = position
-        data.qpos[self.free_qpos + 3 : self.free_qpos + 7] = data.mocap_quat[self.mocap]
+        data.qpos[self.free_qpos + 3 : self.free_qpos + 7] = quat
         data.qpos[self.qpos] = q
         data.qpos[self.passive_qpos] = self.passive_ratio * q[self.passive_driver] + self.passive_offset
         data.qvel[self.dofs] = 0.0
 
     def command(self, data: mujoco.MjData, native) -> None:
-        """Drive the hand toward a pose: the wrist's mocap target and the position actuators' controls."""
-        self._set_target(data, *self._split(native))
+        """Drive the hand toward a pose: the wrist's mocap target and the position actuators' controls, set at
+        once and not limited (``drive`` is the low-level controller)."""
+        self._set_target(data, self._targets_of(native))
 
-    def drive(self, model: mujoco.MjModel, data: mujoco.MjData, native, steps: int) -> None:
-        """Run ``steps`` physics steps driving the hand to ``native``: its targets ramp from the last command to
-        this one in COMMAND_UPDATES even updates and end on it, as a low-level controller interpolates a policy's
-        set-points (one control step of TaskEnv)."""
+    def drive(self, model: mujoco.MjModel, data: mujoco.MjData, native, steps: int) -> Clipping:
+        """Run ``steps`` physics steps driving the hand to ``native`` as a robot's low-level controller does (one
+        control step of TaskEnv): the command is limited to what the arm and the finger actuators can do in the
+        step (``self.limits``), then the targets ramp from the last command to the limited one in COMMAND_UPDATES
+        even updates and end on it. Returns the step's Clipping (the command's excess over each limit)."""
         start = self.targets(data)
-        self.command(data, native)
+        velocity = data.qvel[self.free_dof : self.free_dof + 6]
+        end, clipping = self.limits.limit(start, self._targets_of(native), velocity, steps * model.opt.timestep)
         counts, fractions = _update_schedule(steps)
-        ramp = self.ramp(start, self.targets(data), fractions)
-        for count, position, quat, controls in zip(counts, *ramp, strict=True):
-            data.mocap_pos[self.mocap], data.mocap_quat[self.mocap], data.ctrl[self.ctrl] = position, quat, controls
+        for count, *targets in zip(counts, *self.ramp(start, end, fractions), strict=True):
+            self._set_target(data, targets)
             mujoco.mj_step(model, data, nstep=count)
+        return clipping
 
-    def targets(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def targets(self, data: mujoco.MjData) -> Targets:
         """The hand's targets now (copies): wrist position, wrist quaternion (w first), actuator controls."""
         return data.mocap_pos[self.mocap].copy(), data.mocap_quat[self.mocap].copy(), data.ctrl[self.ctrl].copy()
 
