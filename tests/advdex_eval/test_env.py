@@ -21,7 +21,9 @@ from scipy.spatial.transform import Rotation
 from advdex_common import jaas
 from advdex_common.errors import InputError
 from advdex_eval.env import TaskEnv
-from advdex_eval.sim import EMBODIMENTS
+from advdex_eval.runner.execute import run_trial
+from advdex_eval.runner.plan import Trial
+from advdex_eval.sim import EMBODIMENTS, PANDA
 from advdex_eval.sim.render import rendering_error
 from advdex_eval.tasks import TrialSpec, protocol
 from advdex_eval.tasks.base import home_native
@@ -128,6 +130,30 @@ def test_the_hand_moves_smoothly_between_control_steps():
         speeds.append(env.data.qvel[env.hand.dofs[0]])
     assert np.median(speeds[4:]) == pytest.approx(0.15, rel=0.2)
     np.testing.assert_allclose(env.data.mocap_pos[env.hand.mocap], native[:3])  # the command, at the step's end
+
+
+class JumpingPolicy:
+    """A bad policy: wrist targets 0.5 m to either side of where the hand is, every control step (1 m jumps)."""
+
+    needs_image = False
+
+    def reset(self, task, instruction):
+        pass
+
+    def act(self, observation):
+        chunk = np.repeat(observation["state"][None].astype(np.float64), 8, axis=0)
+        chunk[:, jaas.WRIST_T] += 0.5 * np.array([[1.0, -1.0, 0.0]]) * np.resize([1.0, -1.0], 8)[:, None]
+        return chunk, observation["state_mask"]
+
+
+def test_a_jumping_policy_moves_the_arm_at_its_limits_and_the_trial_counts_the_clipping():
+    env = TaskEnv("push_cube", "dexh13", render=False)
+    speeds = []
+    record = run_trial(env, JumpingPolicy(), Trial(0, 0, protocol("push_cube", 0)[0]), replan=8, time_limit_s=2.0,
+                       watch=lambda e: speeds.append(np.linalg.norm(e.data.qvel[e.hand.dofs[:3]])))  # fmt: skip
+    assert record["steps"] == 20 and record["clipped_steps"] == 20 and record["clipped_by"]["wrist_speed"] == 20
+    assert record["limit_ratio_max"] > 5  # 1 m asked for in 0.1 s: 10 m/s, the arm's limit 1.7
+    assert max(speeds) < 1.1 * PANDA.speed
 
 
 def test_reset_is_deterministic_from_the_spec():

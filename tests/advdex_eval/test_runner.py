@@ -14,6 +14,7 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pytest
@@ -62,6 +63,19 @@ class FakeEmbodiment:
         return np.concatenate([vector[..., 0:3], vector[..., 54:57]], -1).astype(np.float32), None
 
 
+class PointClipping(NamedTuple):
+    """The fake's Clipping (sim.limits): its step's speed over POINT_SPEED (reported only: nothing is clipped)."""
+
+    speed: float
+
+    @property
+    def clipped(self) -> bool:
+        return self.speed > 1.0
+
+
+POINT_SPEED = 0.5  # m/s
+
+
 class FakeEnv:
     """A point at the origin that must come within 2 cm of a goal drawn from the trial's seed, in 1 s."""
 
@@ -78,6 +92,7 @@ class FakeEnv:
 
     def step(self, native):
         assert native.shape == (3,)
+        self.clipping = PointClipping(float(np.linalg.norm(native - self.pos)) / self.dt / POINT_SPEED)
         self.pos, self.t = np.asarray(native, float), self.t + self.dt
         return self.observation()
 
@@ -244,10 +259,12 @@ def test_a_trial_replans_every_k_steps_and_stops_at_success_or_the_limit():
     record = run_trial(env, policy, plan()[0], replan=4)
     assert record["status"] == "success" and record["steps"] == 4 and policy.acts == 1  # noise-free: 4 steps
     assert record["time"] == pytest.approx(0.4) and record["reason"] is None
+    assert (record["clipped_steps"], record["clipped_by"]) == (0, {}) and 0 < record["limit_ratio_max"] < 1
     frames, policy = [], GoalPolicy(None, "0.5")
     record = run_trial(env, policy, plan()[1], replan=3, watch=lambda e: frames.append(e.t))
     assert record["status"] == "failure" and record["steps"] == 10 and record["time"] == pytest.approx(1.0)
     assert record["reason"].endswith("cm from the goal") and policy.acts == 4
+    assert 0 < record["clipped_steps"] == record["clipped_by"]["speed"] <= 10 and record["limit_ratio_max"] > 1
     assert frames == pytest.approx(np.arange(11) / 10)  # watched after the reset and every control step
     record = run_trial(env, GoalPolicy(None, "0.5"), plan()[1], replan=3, time_limit_s=0.25)
     assert record["steps"] == 3 and record["time"] == pytest.approx(0.3)  # the limit is checked per control step
@@ -354,6 +371,14 @@ def test_same_seed_same_trials_any_worker_count_and_merged_shards_equal_the_whol
     assert 0 < summary["overall"]["n_success"] < 10, rates  # the noise makes some fail
     assert summary["tasks"]["reach_a"]["ci95"] == pytest.approx(wilson(summary["tasks"]["reach_a"]["n_success"], 5))
     assert "| **overall** |" in markdown_table(summary)
+    clipped = [r["clipped_steps"] for r in records]
+    assert summary["overall"]["clipped_steps"] == sum(clipped) > 0 and summary["overall"]["n_steps"] == sum(
+        r["steps"] for r in records
+    )
+    assert summary["overall"]["n_clipped_trials"] == sum(c > 0 for c in clipped)
+    reach_a = summary["tasks"]["reach_a"]
+    assert reach_a["clipped_steps"] == sum(r["clipped_steps"] for r in records if r["task"] == "reach_a")
+    assert f"| {reach_a['clipped_steps']}/{reach_a['n_steps']} |" in markdown_table(summary)
 
     for i in range(2):
         part = trials[i::2]

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import time
 import zlib
+from collections import Counter
 from collections.abc import Callable
 
 import numpy as np
@@ -30,7 +31,18 @@ def trial_fields(trial: Trial) -> dict:
 def error_record(trial: Trial, reason: str, wall_s: float | None = None) -> dict:
     """The record of a trial that did not finish: a crash, a hang, an exception."""
     return {**trial_fields(trial), "status": "error", "success": False, "steps": None, "time": None,
-            "reason": reason, "wall_s": wall_s}  # fmt: skip
+            "reason": reason, "wall_s": wall_s, "clipped_steps": None, "clipped_by": None,
+            "limit_ratio_max": None}  # fmt: skip
+
+
+def clip_fields(clippings: list) -> dict:
+    """A trial's account of the arm's and fingers' limits from its steps' Clippings (``sim.limits``; the runner
+    leaves mujoco unimported): the control steps whose command they clipped, those per limit (a step may exceed
+    several; limits that clipped none are left out), and the largest requested / allowed ratio of any step and
+    limit (over 1: clipped; 0 without steps)."""
+    by_limit = Counter(kind for c in clippings for kind, ratio in c._asdict().items() if ratio > 1.0)
+    return {"clipped_steps": sum(bool(c.clipped) for c in clippings), "clipped_by": dict(by_limit),
+            "limit_ratio_max": round(float(max((max(c) for c in clippings), default=0.0)), 3)}  # fmt: skip
 
 
 def checked_action(action) -> tuple[np.ndarray, np.ndarray]:
@@ -53,7 +65,8 @@ def checked_action(action) -> tuple[np.ndarray, np.ndarray]:
 def run_trial(env, policy, trial: Trial, *, replan: int, time_limit_s: float | None = None,
               watch: Callable[[object], None] | None = None) -> dict:  # fmt: skip
     """Run one trial on ``env`` (a TaskEnv); ``time_limit_s`` shortens the task's limit; ``watch(env)`` is called
-    after the reset and after every control step (to record a video). Returns the trial's record."""
+    after the reset and after every control step (to record a video). Returns the trial's record, with how
+    often the arm's and fingers' limits clipped a command (``env.clipping`` after each step)."""
     start = time.perf_counter()
     spec = trial.spec
     observation = env.reset(spec)
@@ -70,13 +83,14 @@ def run_trial(env, policy, trial: Trial, *, replan: int, time_limit_s: float | N
         return env.done or observation["time"] >= limit - TIME_EPS
 
     watch(env)
-    steps, success, reason = 0, False, None
+    steps, success, reason, clippings = 0, False, None, []
     while not (success or over()):
         chunk, mask = checked_action(policy.act(observation))
         native, _ = env.embodiment.from_jaas(chunk[:replan], mask[:replan])
         for row in native:
             observation = env.step(row[:hand_dim])
             steps += 1
+            clippings.append(env.clipping)
             watch(env)
             success, reason = env.success()
             if success or over():
@@ -85,4 +99,4 @@ def run_trial(env, policy, trial: Trial, *, replan: int, time_limit_s: float | N
         success, reason = env.success()
     return {**trial_fields(trial), "status": "success" if success else "failure", "success": bool(success),
             "steps": steps, "time": round(float(observation["time"]), 6), "reason": None if success else reason,
-            "wall_s": round(time.perf_counter() - start, 3)}  # fmt: skip
+            "wall_s": round(time.perf_counter() - start, 3), **clip_fields(clippings)}  # fmt: skip

@@ -38,6 +38,15 @@ def rate(records: list[dict]) -> dict:
             "n_error": sum(r["status"] == "error" for r in records), "ci95": wilson(k, n)}  # fmt: skip
 
 
+def clip_counts(records: list[dict]) -> dict:
+    """How often the arm's and fingers' limits clipped the commands of some trials: the clipped control steps
+    of the steps run, and the trials with any. Only records that counted them take part (not errors, nor the
+    records of a version before the limits)."""
+    counted = [r for r in records if r.get("clipped_steps") is not None]
+    return {"clipped_steps": sum(r["clipped_steps"] for r in counted), "n_steps": sum(r["steps"] for r in counted),
+            "n_clipped_trials": sum(r["clipped_steps"] > 0 for r in counted)}  # fmt: skip
+
+
 def summarize(records: list[dict], run: dict, tasks: list[str], *, n_planned: int, plan_size: int,
               shard: str | None, interrupted: bool, wall_s: float | None = None) -> dict:  # fmt: skip
     """The summary JSON of the records of one run (or of merged shards)."""
@@ -46,8 +55,8 @@ def summarize(records: list[dict], run: dict, tasks: list[str], *, n_planned: in
         "format": FORMAT, "version": VERSION, **{k: run[k] for k in RUN_KEYS},
         "shard": shard, "plan_size": plan_size, "n_planned": n_planned, "n_done": len(records),
         "complete": len(records) == n_planned, "interrupted": interrupted,
-        "tasks": {t: rate(rs) for t, rs in by_task.items()},
-        "overall": {**rate(records), "n_tasks": len(tasks)},
+        "tasks": {t: {**rate(rs), **clip_counts(rs)} for t, rs in by_task.items()},
+        "overall": {**rate(records), **clip_counts(records), "n_tasks": len(tasks)},
         "trials_file": TRIALS, "wall_s": wall_s,
     }  # fmt: skip
 
@@ -56,11 +65,11 @@ def _percent(x: float | None) -> str:
     return "n/a" if x is None else f"{100 * x:.1f}%"
 
 
-def _rows(summary: dict) -> list[tuple[str, str, str, str, str]]:
+def _rows(summary: dict) -> list[tuple[str, ...]]:
     items = [*summary["tasks"].items(), ("overall", summary["overall"])]
     return [(name, f"{s['n_success']}/{s['n_trials']}", _percent(s["success_rate"]),
              "n/a" if s["ci95"] is None else f"[{_percent(s['ci95'][0])}, {_percent(s['ci95'][1])}]",
-             str(s["n_error"])) for name, s in items]  # fmt: skip
+             str(s["n_error"]), f"{s['clipped_steps']}/{s['n_steps']}") for name, s in items]  # fmt: skip
 
 
 def _title(summary: dict) -> str:
@@ -70,7 +79,7 @@ def _title(summary: dict) -> str:
             f"(seed {summary['seed']}, variant {summary['variant']}{shard}{done})")  # fmt: skip
 
 
-COLUMNS = ("task", "success", "rate", "95% CI (Wilson)", "errors")
+COLUMNS = ("task", "success", "rate", "95% CI (Wilson)", "errors", "clipped steps")
 
 
 def rich_table(summary: dict) -> Table:
@@ -86,7 +95,7 @@ def rich_table(summary: dict) -> Table:
 
 
 def markdown_table(summary: dict) -> str:
-    lines = [f"**{_title(summary)}**", "", "| " + " | ".join(COLUMNS) + " |", "|---|--:|--:|--:|--:|"]
+    lines = [f"**{_title(summary)}**", "", "| " + " | ".join(COLUMNS) + " |", "|---|--:|--:|--:|--:|--:|"]
     rows = _rows(summary)
     lines += ["| " + " | ".join(row) + " |" for row in rows[:-1]]
     lines.append("| " + " | ".join(f"**{cell}**" for cell in rows[-1]) + " |")
