@@ -226,3 +226,35 @@ def test_count_flops_matches_torch_flop_counter(head):
     with FlopCounterMode(display=False) as counter:
         model.losses(batch, adv_lambda=0.5)
     assert count_flops(model.config, 4) == counter.get_total_flops()
+
+
+@pytest.mark.parametrize("backbone", ["tiny", "cnn"])
+def test_each_tiny_backbone_trains_and_samples(backbone):
+    model = randomised(AdvDexPolicy(tiny(backbone=backbone, keypoints=8), make_stats(), DOMAINS))
+    batch = make_batch()
+    model.losses(batch)["loss"].backward()
+    grads = [p.grad for p in model.backbone.parameters() if p.requires_grad]
+    assert all(g is not None for g in grads) and sum(float(g.abs().sum()) for g in grads) > 0
+    chunk = model.eval().sample(batch["image"], batch["instruction"], batch["state"], batch["state_mask"])
+    assert chunk.shape == (4, 4, 108) and torch.isfinite(chunk).all()
+
+
+def test_spatial_softmax_keypoints_are_where_the_map_peaks():
+    """The keypoint of a feature map is its softmax-weighted mean position: with a map that is the image itself
+    (a 1 x 1 readout for the CNN) and a sharp softmax, the centre of the one bright square, in [-1, 1] from the
+    left / top edge; moving the square moves its keypoint with it."""
+    from advdex_common.policy.backbone import KeypointTokens
+
+    tokens = KeypointTokens(8, 1)
+    tokens.cnn = nn.Conv2d(3, 1, 1)
+    with torch.no_grad():
+        tokens.cnn.weight.fill_(1 / 3)
+        tokens.cnn.bias.zero_()
+        tokens.temperature.fill_(5.0)  # e^5: a square of value 1 on -1 takes all but e^-296 of the weight
+        images = -torch.ones(2, 3, 32, 32)
+        images[0, :, 12:20, 4:12] = 1  # rows 12..19, columns 4..11: centre (7.5, 15.5)
+        images[1, :, 2:6, 20:30] = 1  # centre (24.5, 3.5)
+        found = tokens.coordinates(images)[:, 0]
+        assert tokens(images).shape == (2, 1, 8)
+    expected = torch.tensor([[7.5, 15.5], [24.5, 3.5]]) / 31 * 2 - 1
+    torch.testing.assert_close(found, expected, atol=1e-5, rtol=0)

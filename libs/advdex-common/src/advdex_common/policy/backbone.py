@@ -2,6 +2,9 @@
 
 ``tiny``: a ViT over the image trained from scratch, the instruction's frozen sentence embedding, and a few
 transformer layers over [cognition, instruction, image tokens]; z_t = the cognition token's output.
+``cnn``: the same fusion over keypoint tokens instead of patches: a small convolutional network and a spatial
+softmax (diffusion_policy's and robomimic's visual encoder for few demonstrations) give K image keypoints, the
+expected (x, y) of K learned feature maps, each a token.
 ``hf:<dir>``: a Hugging Face vision-language model from a local directory; a learned cognition embedding is
 appended after each prompt and z_t = the model's last hidden state there.
 """
@@ -27,38 +30,92 @@ def check_images(images: torch.Tensor) -> None:
 
 
 class TinyBackbone(nn.Module):
-    def __init__(self, config: PolicyConfig):
+    """``tiny`` (a ViT) or, with ``keypoints``, ``cnn`` (spatial-softmax keypoints) image tokens, fused with the
+    instruction and a learned cognition token."""
+
+    def __init__(self, config: PolicyConfig, keypoints: bool = False):
         super().__init__()
         d, p = config.vit_dim, config.patch_size
         self.image_size = config.image_size
         self.out_dim = d
-        self.patch_embed = nn.Conv2d(3, d, p, stride=p)
-        self.pos_embed = nn.Parameter(torch.zeros(1, (config.image_size // p) ** 2, d))
-        self.vit = nn.ModuleList(Block(d, config.vit_heads, config.mlp_ratio) for _ in range(config.vit_depth))
+        if keypoints:
+            self.keypoints = KeypointTokens(d, config.keypoints)
+        else:  # the ViT's parts keep their checkpoint names (backbone.patch_embed, ...)
+            self.keypoints = None
+            self.patch_embed = nn.Conv2d(3, d, p, stride=p)
+            self.pos_embed = nn.Parameter(torch.zeros(1, (config.image_size // p) ** 2, d))
+            self.vit = nn.ModuleList(Block(d, config.vit_heads, config.mlp_ratio) for _ in range(config.vit_depth))
         self.text = SentenceEncoder(config.text_model, config.text_dim)
         self.text_proj = nn.Linear(config.text_dim, d)
         self.cognition = nn.Parameter(torch.zeros(1, 1, d))
         self.fuse = nn.ModuleList(Block(d, config.vit_heads, config.mlp_ratio) for _ in range(config.fuse_depth))
         self.norm = nn.LayerNorm(d, eps=1e-6)
         xavier_init(self)
-        nn.init.xavier_uniform_(self.patch_embed.weight.view(d, -1))
-        nn.init.zeros_(self.patch_embed.bias)
-        nn.init.normal_(self.pos_embed, std=0.02)
+        if keypoints:
+            self.keypoints.initialize()
+        else:
+            nn.init.xavier_uniform_(self.patch_embed.weight.view(d, -1))
+            nn.init.zeros_(self.patch_embed.bias)
+            nn.init.normal_(self.pos_embed, std=0.02)
         nn.init.normal_(self.cognition, std=0.02)
+
+    def patches(self, x: torch.Tensor) -> torch.Tensor:
+        """The ViT's tokens of (B, 3, S, S) images: (B, (S / patch)^2, D)."""
+        x = self.patch_embed(x).flatten(2).transpose(1, 2) + self.pos_embed
+        for block in self.vit:
+            x = block(x)
+        return x
 
     def forward(self, images: torch.Tensor, instructions: list[str]) -> torch.Tensor:
         check_images(images)
         x = images.permute(0, 3, 1, 2).float() / 127.5 - 1  # (B, 3, H, W) in [-1, 1]
         if x.shape[-2:] != (self.image_size, self.image_size):
             x = F.interpolate(x, size=(self.image_size,) * 2, mode="bilinear", antialias=True, align_corners=False)
-        x = self.patch_embed(x).flatten(2).transpose(1, 2) + self.pos_embed  # (B, N, D)
-        for block in self.vit:
-            x = block(x)
+        x = self.keypoints(x) if self.keypoints is not None else self.patches(x)  # (B, N, D)
         text = self.text_proj(self.text.encode(list(instructions)).to(x.device))  # (B, D)
         x = torch.cat([self.cognition.expand(len(x), -1, -1), text[:, None], x], dim=1)  # (B, 2 + N, D)
         for block in self.fuse:
             x = block(x)
         return self.norm(x[:, 0])
+
+
+def conv_block(c_in: int, c_out: int, stride: int) -> nn.Sequential:
+    """3 x 3 convolution, GroupNorm (batch-independent, as diffusion_policy swaps BatchNorm for it), ReLU."""
+    return nn.Sequential(nn.Conv2d(c_in, c_out, 3, stride, 1), nn.GroupNorm(8, c_out), nn.ReLU())
+
+
+class KeypointTokens(nn.Module):
+    """(B, 3, S, S) -> (B, K, D): a 4-layer CNN (stride 4 in all), K feature maps, and their spatial softmax's
+    expected (x, y) in [-1, 1] (Levine et al. 2016; robomimic's SpatialSoftmax), each keypoint a token: a
+    Linear of its coordinates plus a learned embedding of which keypoint it is."""
+
+    def __init__(self, d: int, k: int):
+        super().__init__()
+        self.cnn = nn.Sequential(conv_block(3, 32, 2), conv_block(32, 64, 2), conv_block(64, 64, 1),
+                                 conv_block(64, 128, 1), nn.Conv2d(128, k, 1))  # fmt: skip
+        self.temperature = nn.Parameter(torch.zeros(()))  # log of the softmax's inverse temperature
+        self.coords = nn.Linear(2, d)
+        self.which = nn.Parameter(torch.zeros(1, k, d))
+
+    def initialize(self) -> None:
+        """After the owner's Xavier init: Kaiming convolutions for the ReLUs, N(0, 0.02) keypoint embeddings."""
+        for m in self.cnn.modules():
+            if isinstance(m, nn.Conv2d):
+                nn.init.kaiming_normal_(m.weight, nonlinearity="relu")
+                nn.init.zeros_(m.bias)
+        nn.init.normal_(self.which, std=0.02)
+
+    def coordinates(self, x: torch.Tensor) -> torch.Tensor:
+        """(B, K, 2): each feature map's softmax-weighted mean (x, y), in [-1, 1] from the left / top edge."""
+        maps = self.cnn(x)  # (B, K, h, w)
+        h, w = maps.shape[-2:]
+        attention = (maps.flatten(2) * self.temperature.exp()).softmax(-1)  # (B, K, h w)
+        ys, xs = torch.meshgrid(torch.linspace(-1, 1, h, device=x.device), torch.linspace(-1, 1, w, device=x.device),
+                                indexing="ij")  # fmt: skip
+        return attention @ torch.stack([xs.flatten(), ys.flatten()], -1)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.coords(self.coordinates(x)) + self.which  # (B, K, D)
 
 
 class HFBackbone(nn.Module):
@@ -115,4 +172,6 @@ class HFBackbone(nn.Module):
 
 
 def build_backbone(config: PolicyConfig, pretrained: bool = True) -> nn.Module:
-    return HFBackbone(config.hf_dir, pretrained) if config.hf_dir else TinyBackbone(config)
+    if config.hf_dir:
+        return HFBackbone(config.hf_dir, pretrained)
+    return TinyBackbone(config, keypoints=config.backbone == "cnn")

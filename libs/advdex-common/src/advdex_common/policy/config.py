@@ -6,7 +6,7 @@ from dataclasses import asdict, dataclass, fields
 
 from advdex_common.errors import InputError
 
-BACKBONES = ("tiny", "hf:<dir>")
+BACKBONES = ("tiny", "cnn", "hf:<dir>")
 ACTION_HEADS = ("dit", "causal")
 OBJECTIVES = ("ddpm", "flow")
 PREDICTIONS = ("x0", "eps")
@@ -18,9 +18,12 @@ class PolicyConfig:
     """The policy's architecture and diffusion settings (the training recipe lives in the training tool)."""
 
     # backbone E_theta -> cognition token z_t
-    backbone: str = "tiny"  # "tiny" (ViT + frozen sentence encoder) | "hf:<local dir>" (a Hugging Face VLM)
+    # "tiny" (ViT + frozen sentence encoder) | "cnn" (spatial-softmax keypoints + the same) | "hf:<local dir>" (a
+    # Hugging Face VLM)
+    backbone: str = "tiny"
     image_size: int = 96  # tiny: images are resized to image_size x image_size
     patch_size: int = 12
+    keypoints: int = 32  # cnn: spatial-softmax keypoints (image tokens)
     vit_dim: int = 192  # tiny: width of the ViT and of the fusion layers, = the width of z_t
     vit_depth: int = 4
     vit_heads: int = 4
@@ -60,7 +63,7 @@ class PolicyConfig:
 
     def validate(self) -> None:
         """Raise InputError on a setting outside its range, naming it."""
-        if self.backbone != "tiny" and not (self.hf_dir or "").strip():
+        if self.backbone not in ("tiny", "cnn") and not (self.hf_dir or "").strip():
             raise InputError(f"backbone must be one of {BACKBONES}, got {self.backbone!r}")
         for name, allowed in (
             ("action_head", ACTION_HEADS),
@@ -70,7 +73,7 @@ class PolicyConfig:
         ):
             if getattr(self, name) not in allowed:
                 raise InputError(f"{name} must be one of {allowed}, got {getattr(self, name)!r}")
-        positive = ("image_size", "patch_size", "vit_dim", "vit_depth", "vit_heads", "text_dim", "horizon")
+        positive = ("image_size", "patch_size", "keypoints", "vit_dim", "vit_depth", "vit_heads", "text_dim", "horizon")
         positive += ("dit_dim", "dit_depth", "dit_heads", "train_timesteps", "sample_steps", "disc_hidden")
         for name in positive:
             value = getattr(self, name)
