@@ -72,7 +72,7 @@ def merged(work: Path, stores: list[Path], name: str, log: Path) -> Path:
     if len(stores) == 1:
         return stores[0]
     out = work / name
-    return stage(out, f"jaas-map merge {' '.join(map(str, stores))} --out {out} --quiet", log)
+    return stage(out, f"jaas-map merge {' '.join(map(str, stores))} --out {out}", log)
 
 
 def summary(results: Path) -> dict:

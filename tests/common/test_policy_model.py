@@ -218,9 +218,9 @@ def test_parameter_groups_partition_the_model():
     assert {id(p) for p in backbone + head} == {id(p) for p in model.parameters()}
 
 
-@pytest.mark.parametrize("head", ["dit", "causal"])
-def test_count_flops_matches_torch_flop_counter(head):
-    model = AdvDexPolicy(tiny(action_head=head), make_stats(), DOMAINS)
+@pytest.mark.parametrize(("head", "backbone"), [("dit", "tiny"), ("causal", "tiny"), ("dit", "cnn")])
+def test_count_flops_matches_torch_flop_counter(head, backbone):
+    model = AdvDexPolicy(tiny(action_head=head, backbone=backbone, keypoints=8), make_stats(), DOMAINS)
     batch = make_batch()
     model.backbone.text.encode(batch["instruction"])  # the frozen encoder's embeddings are cached
     with FlopCounterMode(display=False) as counter:

@@ -18,9 +18,9 @@ class PolicyConfig:
     """The policy's architecture and diffusion settings (the training recipe lives in the training tool)."""
 
     # backbone E_theta -> cognition token z_t
-    # "tiny" (ViT + frozen sentence encoder) | "cnn" (spatial-softmax keypoints + the same) | "hf:<local dir>" (a
-    # Hugging Face VLM)
-    backbone: str = "tiny"
+    # "cnn" (spatial-softmax keypoints + frozen sentence encoder; docs/policy.md, "What made it learn") | "tiny"
+    # (a ViT + the same) | "hf:<local dir>" (a Hugging Face VLM)
+    backbone: str = "cnn"
     image_size: int = 96  # tiny: images are resized to image_size x image_size
     patch_size: int = 12
     keypoints: int = 32  # cnn: spatial-softmax keypoints (image tokens)

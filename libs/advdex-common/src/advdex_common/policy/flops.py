@@ -19,16 +19,32 @@ def _block(tokens: int, dim: int, mlp_ratio: float) -> int:
     return _linear(tokens, dim, 4 * dim) + attention + 2 * _linear(tokens, dim, hidden)
 
 
+def _image_tokens(config: PolicyConfig) -> tuple[int, int]:
+    """(image tokens, their FLOPs per window): the ViT's patches, or the cnn's keypoints (its convolutions at
+    strides 2, 2, 1, 1, the 1 x 1 readout, the spatial softmax's expectation and the coordinates' Linear)."""
+    d, size = config.vit_dim, config.image_size
+    if config.backbone == "cnn":
+        flops, side = 0, size
+        for c_in, c_out, stride in ((3, 32, 2), (32, 64, 2), (64, 64, 1), (64, 128, 1)):
+            side = (side - 1) // stride + 1
+            flops += _linear(side * side, 9 * c_in, c_out)
+        k = config.keypoints
+        flops += _linear(side * side, 128, k) + _linear(k, side * side, 2) + _linear(k, 2, d)
+        return k, flops
+    p = config.patch_size
+    patches = (size // p) ** 2
+    return patches, _linear(patches, 3 * p * p, d) + config.vit_depth * _block(patches, d, config.mlp_ratio)
+
+
 def count_flops(config: PolicyConfig, batch: int) -> int:
     """Forward FLOPs of ``losses()`` on ``batch`` windows: 2 m n k per matmul (convolution and attention
     included), nothing for elementwise ops or the frozen, cached sentence encoder. Forward plus backward is
     about 3x this. The tiny backbone only: an hf backbone's cost depends on the model and the prompt."""
     if config.hf_dir:
         raise InputError("count_flops counts the tiny backbone only; profile an hf backbone instead")
-    d, p, h = config.vit_dim, config.patch_size, config.horizon
-    patches = (config.image_size // p) ** 2
-    backbone = _linear(patches, 3 * p * p, d) + config.vit_depth * _block(patches, d, config.mlp_ratio)
-    backbone += _linear(1, config.text_dim, d) + config.fuse_depth * _block(patches + 2, d, config.mlp_ratio)
+    d, h = config.vit_dim, config.horizon
+    tokens_in, image = _image_tokens(config)
+    backbone = image + _linear(1, config.text_dim, d) + config.fuse_depth * _block(tokens_in + 2, d, config.mlp_ratio)
     e, state = config.dit_dim, 2 * JAAS_DIM
     tokens = h + 2 if config.action_head == "causal" else h
     head = _linear(h, state, e) + _linear(1, state, e) + _linear(1, e, e) + _linear(1, d, e)
