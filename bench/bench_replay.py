@@ -7,7 +7,7 @@ observed states, on the simulated human hand and on the DexH13 (the JAAS transfe
 Every stage is a file under ``--work``, skipped when it exists (a killed run resumes). Prints one JSON line per
 (task, recorded on, replayed on). About 15 minutes for the 9 tasks with N = 10 on this project's 2-core CPU.
 
-    uv run python bench/bench_replay.py [--tasks all] [-n 10] [--work bench/out/replay]
+    uv run python bench/bench_replay.py [--tasks all] [-n 10] [--runs robots|human|all] [--work bench/out/replay]
 """
 
 from __future__ import annotations
@@ -53,11 +53,14 @@ def main() -> None:
     parser.add_argument("--work", type=Path, default=Path("bench/out/replay"))
     parser.add_argument("--tasks", default="all", help="all, or comma-separated task names")
     parser.add_argument("-n", type=int, default=10, help="demonstrations per task and embodiment")
+    parser.add_argument("--runs", choices=("robots", "human", "all"), default="all", help="which embodiments")
     args = parser.parse_args()
     args.work.mkdir(parents=True, exist_ok=True)
     os.environ.setdefault("MUJOCO_GL", "egl")
     for task in TASKS if args.tasks == "all" else args.tasks.split(","):
         for recorded, source, replayed in RUNS:
+            if args.runs != "all" and (recorded == "human") != (args.runs == "human"):
+                continue
             print(json.dumps(ceiling(args.work, task, recorded, source, replayed, args.n, args.work / "log.txt")),
                   flush=True)  # fmt: skip
 
