@@ -115,4 +115,4 @@ class CheckpointPolicy:
             steps=self.steps,
             noise=noise,
         )
-        return chunk.cpu().numpy().astype(np.float32), self.model.action_mask(mask).cpu().numpy()
+        return chunk.cpu().numpy().astype(np.float32), self.model.action_mask(mask, mask).cpu().numpy()
