@@ -1,4 +1,4 @@
-"""Conventions shared by the four command-line tools (CONTRACTS.md section 5)."""
+"""Conventions shared by the four command-line tools (docs/conventions.md)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Atomic file outputs (CONTRACTS.md section 5): written to a temporary sibling, renamed into place when complete."""
+"""Atomic file outputs (docs/conventions.md): written to a temporary sibling, renamed into place when complete."""
 
 from __future__ import annotations
 

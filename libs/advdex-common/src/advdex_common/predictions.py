@@ -1,4 +1,5 @@
-"""The prediction store (CONTRACTS.md section 3): what ``advdex-eval predict`` writes and ``hand-metrics`` reads.
+"""The prediction store (docs/advdex-eval.md, "predict"): what ``advdex-eval predict`` writes, ``hand-metrics``
+reads.
 
 A Zarr group (a local ``*.zarr`` directory, a ``*.zarr.zip`` file, or any fsspec URL):
 

@@ -1,5 +1,5 @@
 """``advdex-eval predict``: a checkpoint's action chunks at every K-th frame of every episode of a JAAS store,
-written as a prediction store (CONTRACTS.md section 3) for ``hand-metrics``. See docs/advdex-eval.md "predict".
+written as a prediction store for ``hand-metrics``. See docs/advdex-eval.md "predict" (the store's contract too).
 
 Sample m is frame t of episode e (t = 0, K, 2K, ... < T): the observation is that frame's image, JAAS state and
 mask and the episode's instruction; ``pred[m]`` is the first chunk the policy samples there (its first

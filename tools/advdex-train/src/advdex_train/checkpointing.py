@@ -1,4 +1,4 @@
-"""Training checkpoints (CONTRACTS.md section 4): the policy's checkpoint (advdex_common.policy.save_checkpoint,
+"""Training checkpoints (docs/policy.md, "Checkpoints"): the policy's checkpoint (advdex_common.policy.save_checkpoint,
 written to a temporary sibling and renamed into place) plus ``training_state/`` and ``metrics.jsonl``.
 
 training_state/ holds ``optimizer.safetensors`` (every tensor of the AdamW state, as ``<param>.<name>``) and

@@ -1,4 +1,4 @@
-"""Checkpoints (CONTRACTS.md section 4): a directory written to a temporary sibling and renamed into place.
+"""Checkpoints (docs/policy.md, "Checkpoints"): a directory written to a temporary sibling and renamed into place.
 
 config.json (format, versions, every PolicyConfig field, plus the training tool's ``extra_config``),
 model.safetensors (the weights; EMA weights under ``ema.``), stats.json, domains.json, metrics.jsonl,

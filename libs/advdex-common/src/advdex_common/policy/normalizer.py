@@ -1,4 +1,4 @@
-"""Per-slot z-score normalisation from a store's masked stats (the ``stats`` attribute, CONTRACTS.md s.2).
+"""Per-slot z-score normalisation from a store's masked stats (the ``stats`` attribute, docs/store.md).
 
 Slots with count 0 (never observed) are "unobserved": the model never sees or predicts them. A standard
 deviation below STD_FLOOR (a slot that barely moves) is raised to it, so the slot is not blown up.

@@ -1,4 +1,4 @@
-"""The JAAS store (CONTRACTS.md section 2): writer, validating reader, window dataset, merge and stats."""
+"""The JAAS store (docs/store.md): writer, validating reader, window dataset, merge and stats."""
 
 from advdex_common.store.episode import Episode
 from advdex_common.store.layout import STORE_FORMAT, STORE_VERSION

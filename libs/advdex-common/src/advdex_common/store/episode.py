@@ -12,7 +12,7 @@ from advdex_common.store.layout import FRAME_FIELDS, OBJECT_POINTS, Field
 
 @dataclass
 class Episode:
-    """One episode: per-frame arrays of T rows, per-episode labels, and optional arrays (see CONTRACTS.md s.2)."""
+    """One episode: per-frame arrays of T rows, per-episode labels, and optional arrays (see docs/store.md)."""
 
     jaas: np.ndarray  # (T, 108) float32
     jaas_mask: np.ndarray  # (T, 108) bool

@@ -1,4 +1,4 @@
-"""The JAAS store layout (CONTRACTS.md section 2): format constants, array paths, dtypes, chunks and codecs.
+"""The JAAS store layout (docs/store.md): format constants, array paths, dtypes, chunks and codecs.
 
 Every array is chunked along time (or episodes) only. Codecs and chunk sizes were chosen by measurement; see
 docs/store.md for the table.

@@ -84,7 +84,7 @@ class _Appender:
 
 
 class StoreWriter:
-    """Writes episodes to a JAAS store at ``url`` (CONTRACTS.md section 2); a context manager.
+    """Writes episodes to a JAAS store at ``url`` (docs/store.md); a context manager.
 
     Everything goes into a temporary sibling ``.<name>.tmp-<pid>-<random>``. A clean exit computes the masked
     stats of ``data/jaas``, writes the attributes and renames the store into place; an exception (or a writer

@@ -88,10 +88,10 @@ class RandomPolicy:
 class ReplayPolicy:
     """Plays a demonstration of a JAAS store back, open loop: the target of the control step that starts at
     time t is the episode's recorded command at t where the store has commands (docs/store.md, "Actions"),
-    else its state at t + dt (dt = 1 / control rate), the last frame's held past the end. The episode is the store's episode that starts
-    from the trial's own initial state when the store records one (``meta/episode_origin``, as ``advdex-eval
-    replay`` runs it), else one of the store's episodes of the trial's task, picked by the trial's seed. Needs
-    a store in the world frame."""
+    else its state at t + dt (dt = 1 / control rate), the last frame's held past the end. The episode is the
+    store's episode that starts from the trial's own initial state when the store records one
+    (``meta/episode_origin``, as ``advdex-eval replay`` runs it), else one of the store's episodes of the
+    trial's task, picked by the trial's seed. Needs a store in the world frame."""
 
     horizon = 16
     needs_image = False
