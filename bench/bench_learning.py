@@ -41,16 +41,11 @@ FIGURES = ("mwte_mm", "joint_angle_err_rad", "mwte_step1_mm")
 RATIOS = FIGURES[:2]
 
 
-def sh(command: str, log: Path | None = None) -> str:
-    """Run a command line as a user types it; its stdout. stderr goes to ``log`` (or is shown)."""
-    err = open(log, "a") if log else None  # noqa: SIM115 (closed below)
-    try:
-        result = subprocess.run(["bash", "-o", "pipefail", "-c", command], stdout=subprocess.PIPE, stderr=err,
-                                text=True, check=True)  # fmt: skip
-    finally:
-        if err:
-            err.close()
-    return result.stdout
+def sh(command: str, log: Path) -> str:
+    """Run a command line as a user types it; its stdout (stderr goes to ``log``)."""
+    with open(log, "a") as err:
+        return subprocess.run(["bash", "-o", "pipefail", "-c", command], stdout=subprocess.PIPE, stderr=err,
+                              text=True, check=True).stdout  # fmt: skip
 
 
 def stage(target: Path, command: str, log: Path) -> Path:

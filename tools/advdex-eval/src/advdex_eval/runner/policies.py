@@ -107,7 +107,8 @@ class ReplayPolicy:
         if missing:
             raise InputError(f"{url}: no episode of task {', '.join(missing)} to replay; the store has "
                              f"{', '.join(sorted(set(self.store.tasks))) or 'no episodes'}")  # fmt: skip
-        self.by_origin = {SimOrigin.parse(o): e for e, o in enumerate(self.store.origins) if SimOrigin.parse(o)}
+        origins = [SimOrigin.parse(text) for text in self.store.origins]
+        self.by_origin = {origin: e for e, origin in enumerate(origins) if origin is not None}
         self.dt = 1.0 / context.control_hz
         self.rng = np.random.default_rng(context.seed)
         self.own: int | None = None  # the episode of the trial's initial state, set by bind_env
