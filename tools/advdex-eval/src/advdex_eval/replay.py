@@ -12,6 +12,7 @@ from advdex_common.cli import note, paths_from_args_or_stdin
 from advdex_common.errors import InputError
 
 SIM_EMBODIMENT = {"dexh13": "dexh13", "gripper": "gripper", "mano": "mano"}  # store embodiment -> TaskEnv's
+IMAGE_SIZE = 16  # the replay policy needs no image, so the workers never render; the env still takes a size
 
 
 def replay_plan(store, first: int | None):
@@ -49,7 +50,7 @@ def replay_command(
     """Replay a store's actions (the commands where recorded, else the next states) from each episode's own
     initial state and report the success rate: the ceiling of a policy that clones the store."""
     from advdex_common.store import open_store
-    from advdex_eval.cli import report
+    from advdex_eval.cli import PHYSICS_HZ, report
     from advdex_eval.runner.registry import PolicyContext, resolve_policy
     from advdex_eval.runner.run import evaluate
     from advdex_eval.runner.workers import WorkerConfig, worker_threads
@@ -67,12 +68,14 @@ def replay_command(
     control_hz = control_hz or float(store.fps)
     spec = resolve_policy(f"replay:{store.url}")
     out = out or Path("eval") / f"replay-{Path(store.url.rstrip('/')).name}-{embodiment}"
-    settings = {"control_hz": control_hz, "physics_hz": 500.0, "replan": replan, "image_size": 0, "time_limit_s": None}
+    settings = {"control_hz": control_hz, "physics_hz": PHYSICS_HZ, "replan": replan, "image_size": IMAGE_SIZE,
+                "time_limit_s": None}  # fmt: skip
     run = {"policy": spec.label, "seed": None, "embodiment": embodiment, "variant": variant,
            "trials_per_task": None, "settings": settings}  # fmt: skip
     context = PolicyContext(embodiment, tuple(tasks), control_hz, 0)
-    config = WorkerConfig(spec, context, embodiment=embodiment, variant=variant, image_size=16,
-                          control_hz=control_hz, replan=replan, threads=worker_threads(workers))  # fmt: skip
+    config = WorkerConfig(spec, context, embodiment=embodiment, variant=variant, image_size=IMAGE_SIZE,
+                          control_hz=control_hz, physics_hz=PHYSICS_HZ, replan=replan,
+                          threads=worker_threads(workers))  # fmt: skip
     note(f"replaying {len(plan)} episodes of {store.url} on {embodiment}, {workers} worker(s) -> {out}", quiet=quiet)
     outcome = evaluate(plan, run, tasks, config, out, workers=workers, timeout_s=trial_timeout, plan_size=len(plan),
                        overwrite=overwrite, quiet=quiet)  # fmt: skip

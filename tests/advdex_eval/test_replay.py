@@ -1,0 +1,23 @@
+"""advdex-eval replay, as the README pipes it: a demonstration's recorded commands, played back from its own
+initial state, succeed again; a store without simulated origins is refused with one line."""
+
+from __future__ import annotations
+
+import json
+
+from tests.jaas_map.conftest import run
+
+
+def test_a_demo_s_commands_replay_to_success(tmp_path):
+    result = run("advdex-eval demos --embodiment dexh13 --task press_button -n 1 --image-size 16 --out d --quiet "
+                 "| jaas-map --from dexh13 --out s.zarr --quiet | advdex-eval replay --json --quiet", tmp_path,
+                 check=True)  # fmt: skip
+    summary = json.loads(result.stdout)
+    assert summary["overall"]["n_trials"] == 1 and summary["overall"]["n_success"] == 1
+
+
+def test_a_store_without_simulated_origins_is_refused(tmp_path):
+    run("jaas-map example dexh13 --out ex -n 1 --frames 8 | jaas-map --from dexh13 --out s.zarr", tmp_path, check=True)
+    result = run("advdex-eval replay s.zarr", tmp_path)
+    assert result.returncode == 2 and result.stderr.strip().startswith("error:")
+    assert "no episode records a simulated initial state" in result.stderr and "Traceback" not in result.stderr
