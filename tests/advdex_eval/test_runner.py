@@ -22,6 +22,7 @@ import pytest
 from advdex_common import jaas, threads
 from advdex_common.errors import InputError
 from advdex_eval.runner.execute import checked_action, run_trial
+from advdex_eval.runner.perturb import Perturbation
 from advdex_eval.runner.plan import Trial, build_plan, parse_shard, select_tasks, shard
 from advdex_eval.runner.registry import PolicyContext, PolicySpec, resolve_policy
 from advdex_eval.runner.results import markdown_table, merge, read_results, wilson
@@ -90,8 +91,9 @@ class FakeEnv:
         self.info = {"goal": np.random.default_rng(spec.seed).uniform(-0.1, 0.1, 3) + offset}
         return self.observation()
 
-    def step(self, native):
+    def step(self, native, label=None):
         assert native.shape == (3,)
+        self.command = np.asarray(native if label is None else label, float)
         self.clipping = PointClipping(float(np.linalg.norm(native - self.pos)) / self.dt / POINT_SPEED)
         self.pos, self.t = np.asarray(native, float), self.t + self.dt
         return self.observation()
@@ -268,6 +270,20 @@ def test_a_trial_replans_every_k_steps_and_stops_at_success_or_the_limit():
     assert frames == pytest.approx(np.arange(11) / 10)  # watched after the reset and every control step
     record = run_trial(env, GoalPolicy(None, "0.5"), plan()[1], replan=3, time_limit_s=0.25)
     assert record["steps"] == 3 and record["time"] == pytest.approx(0.3)  # the limit is checked per control step
+
+
+def test_a_perturbed_trial_executes_offset_commands_and_keeps_the_policy_s_own_as_the_command():
+    env, executed, commands = FakeEnv("reach_a"), [], []
+    watch = lambda e: (executed.append(e.pos.copy()), commands.append(getattr(e, "command", None)))  # noqa: E731
+    run_trial(env, GoalPolicy(None, "0"), plan()[0], replan=4, watch=watch, perturb=Perturbation(1.0))
+    clean = np.stack(commands[1:])  # the watcher also sees the reset, before any command
+    offsets = np.stack(executed[1:]) - clean
+    assert np.allclose(clean[-1], env.info["goal"])  # the policy's own commands: it heads for the goal
+    assert 0.001 < np.abs(offsets).max() < 0.05  # the hand went elsewhere, by about the wrist's 1 cm
+    again = []
+    run_trial(env, GoalPolicy(None, "0"), plan()[0], replan=4, perturb=Perturbation(1.0),
+              watch=lambda e: again.append(e.pos.copy()))  # fmt: skip
+    assert np.array_equal(np.stack(again[1:]), np.stack(executed[1:]))  # seeded by the trial
 
 
 def test_bad_chunks_are_named():

@@ -324,10 +324,11 @@ def check_request(embodiment: str, task: str, labels: str, objects: str, env: st
 def record_demos(*, embodiment: str, task: str, n: int, out: Path, objects: str = "seen", env: str = "default",
                  labels: str = "glove", seed: int = 0, policy: str = "scripted", image_size: int = 96,
                  control_hz: float = 10.0, replan: int = 8, workers: int = 1, max_attempts: int | None = None,
-                 keep_failures: bool = False, time_limit_s: float | None = None, trial_timeout: float = 600.0,
+                 perturb: float = 0.0, keep_failures: bool = False, time_limit_s: float | None = None, trial_timeout: float = 600.0,
                  overwrite: bool = False, quiet: bool = False) -> DemoOutcome:  # fmt: skip
     """Run the episodes and write the demonstrations into ``out`` (docs/advdex-eval.md, "Demonstrations")."""
     from advdex_eval.runner.plan import Trial
+    from advdex_eval.runner.perturb import Perturbation
     from advdex_eval.runner.registry import PolicyContext, resolve_policy
     from advdex_eval.runner.run import _terminate_as_interrupt
     from advdex_eval.runner.workers import WorkerConfig, run_pool, worker_threads
@@ -353,6 +354,7 @@ def record_demos(*, embodiment: str, task: str, n: int, out: Path, objects: str 
     config = WorkerConfig(spec, PolicyContext(sim, (task,), control_hz, seed), embodiment=sim, variant=variant,
                           image_size=image_size, control_hz=control_hz, physics_hz=PHYSICS_HZ, replan=replan,
                           time_limit_s=time_limit_s, threads=worker_threads(max(1, workers)),
+                          perturb=Perturbation(perturb),
                           env_target="advdex_eval.demos:video_env" if labels == "video" else WorkerConfig.env_target,
                           watch="advdex_eval.demos:Recorder", watch_argument=settings)  # fmt: skip
     note(f"demos: {n} {task} demonstrations ({embodiment}, {variant}, {labels} labels) by {spec.label}, up to "
@@ -386,7 +388,7 @@ def record_demos(*, embodiment: str, task: str, n: int, out: Path, objects: str 
     run = {"embodiment": embodiment, "sim_embodiment": sim, "task": task, "objects": objects, "env": env,
            "variant": variant, "labels": labels, "domain": domain, "policy": spec.label, "seed": seed,
            "settings": {"control_hz": control_hz, "physics_hz": PHYSICS_HZ, "image_size": image_size,
-                        "replan": replan, "time_limit_s": time_limit_s}}  # fmt: skip
+                        "replan": replan, "time_limit_s": time_limit_s, "perturb": perturb}}  # fmt: skip
     summary = _summary(run, kept, n, attempts, complete, interrupted, round(time.perf_counter() - start, 2))
     write_json(out / SUMMARY, summary)
     return DemoOutcome(summary, files, complete, interrupted)
@@ -491,6 +493,8 @@ def demos_command(
     replan: Annotated[int, typer.Option(min=1, help="chunk steps executed before the policy replans")] = 8,
     workers: Annotated[int, typer.Option(min=0, help="worker processes (0: in this process, for debugging)")] = 1,
     max_attempts: Annotated[int | None, typer.Option(help="episodes to try at most [3 N]")] = None,
+    perturb: Annotated[float, typer.Option(min=0, help="execute the commands with a drifting offset of this scale "
+                                              "and record the clean ones (DART; 0: clean)")] = 0.0,
     keep_failures: Annotated[bool, typer.Option(help="also write failed episodes, under failures/")] = False,
     trial_timeout: Annotated[
         float, typer.Option(min=1, help="seconds before an episode's worker counts as hung")
@@ -508,7 +512,7 @@ def demos_command(
 
     outcome = record_demos(embodiment=embodiment, task=task, n=n, out=out, objects=objects, env=env, labels=labels,
                            seed=seed, policy=policy, image_size=image_size, control_hz=control_hz, replan=replan,
-                           workers=workers, max_attempts=max_attempts, keep_failures=keep_failures,
+                           workers=workers, max_attempts=max_attempts, perturb=perturb, keep_failures=keep_failures,
                            time_limit_s=time_limit, trial_timeout=trial_timeout, overwrite=overwrite,
                            quiet=quiet)  # fmt: skip
     summary = outcome.summary

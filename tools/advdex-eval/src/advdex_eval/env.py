@@ -131,11 +131,13 @@ class TaskEnv:
         camera = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_CAMERA, "main")
         self.model.cam_pos[camera], self.model.cam_quat[camera] = camera_pose(tuple(self.camera_shift))
 
-    def step(self, native) -> Observation:
+    def step(self, native, label=None) -> Observation:
         """One control step: drive the hand to ``native`` over the physics steps (the command limited to what the
         arm and the fingers can do, its targets ramped from the last command: HandModel.drive; ``clipping`` is
-        the step's Clipping), update the task's monitor; the observation."""
-        self.command = np.array(native, np.float64)  # what the hand was told (demos record it as the action)
+        the step's Clipping), update the task's monitor; the observation. ``label``: the command to record
+        instead of ``native`` when the execution is perturbed on purpose (runner.perturb)."""
+        # what the hand was told, or what its supervisor meant (demos record it as the action)
+        self.command = np.array(native if label is None else label, np.float64)
         self.clipping = self.hand.drive(self.model, self.data, native, self.substeps)
         self.task.update(self.model, self.data, self.info)
         return self.observation()

@@ -11,9 +11,11 @@ from collections.abc import Callable
 import numpy as np
 
 from advdex_common import jaas
+from advdex_eval.runner.perturb import Perturbation, Perturber
 from advdex_eval.runner.plan import Trial
 
 TIME_EPS = 1e-9
+PERTURB_STREAM = zlib.crc32(b"advdex-eval perturbed execution")
 
 
 def trial_seed(spec) -> int:
@@ -63,10 +65,11 @@ def checked_action(action) -> tuple[np.ndarray, np.ndarray]:
 
 
 def run_trial(env, policy, trial: Trial, *, replan: int, time_limit_s: float | None = None,
-              watch: Callable[[object], None] | None = None) -> dict:  # fmt: skip
+              watch: Callable[[object], None] | None = None, perturb: Perturbation | None = None) -> dict:  # fmt: skip
     """Run one trial on ``env`` (a TaskEnv); ``time_limit_s`` shortens the task's limit; ``watch(env)`` is called
-    after the reset and after every control step (to record a video). Returns the trial's record, with how
-    often the arm's and fingers' limits clipped a command (``env.clipping`` after each step)."""
+    after the reset and after every control step (to record a video); ``perturb`` executes the policy's commands
+    with a drifting offset while ``env.command`` keeps the policy's own (``runner.perturb``). Returns the trial's
+    record, with how often the arm's and fingers' limits clipped a command (``env.clipping`` after each step)."""
     start = time.perf_counter()
     spec = trial.spec
     observation = env.reset(spec)
@@ -78,6 +81,7 @@ def run_trial(env, policy, trial: Trial, *, replan: int, time_limit_s: float | N
     limit = env.time_limit_s if time_limit_s is None else min(time_limit_s, env.time_limit_s)
     hand_dim = env.embodiment.native_dim
     watch = watch or (lambda _: None)
+    perturber = Perturber(perturb, trial_seed(spec) ^ PERTURB_STREAM) if perturb and perturb.scale > 0 else None
 
     def over() -> bool:
         return env.done or observation["time"] >= limit - TIME_EPS
@@ -87,8 +91,11 @@ def run_trial(env, policy, trial: Trial, *, replan: int, time_limit_s: float | N
     while not (success or over()):
         chunk, mask = checked_action(policy.act(observation))
         native, _ = env.embodiment.from_jaas(chunk[:replan], mask[:replan])
-        for row in native:
-            observation = env.step(row[:hand_dim])
+        executed = native
+        if perturber is not None:
+            executed, _ = env.embodiment.from_jaas(perturber(chunk[:replan], mask[:replan]), mask[:replan])
+        for row, done in zip(native, executed, strict=True):
+            observation = env.step(done[:hand_dim], label=row[:hand_dim])
             steps += 1
             clippings.append(env.clipping)
             watch(env)

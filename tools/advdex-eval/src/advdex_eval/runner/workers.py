@@ -24,6 +24,7 @@ from typing import Any
 from advdex_common.errors import InputError
 from advdex_common.threads import thread_share
 from advdex_eval.runner.execute import error_record, run_trial
+from advdex_eval.runner.perturb import Perturbation
 from advdex_eval.runner.plan import Trial
 from advdex_eval.runner.registry import PolicyContext, PolicySpec, build_policy
 
@@ -50,6 +51,7 @@ class WorkerConfig:
     video_dir: str | None = None
     env_target: str = "advdex_eval.env:TaskEnv"
     threads: int = 1  # torch threads per worker
+    perturb: Perturbation | None = None  # perturbed execution (demos' --perturb; runner.perturb)
     # "module:callable" built once per worker as callable(config): an object with begin(trial), __call__(env)
     # (after the reset and every control step), finish(record) -> fields added to the record, close();
     # advdex_eval.demos records demonstrations with it. ``watch_argument`` is its settings (picklable).
@@ -108,7 +110,7 @@ def _run(envs: _Envs, policy, trial: Trial, config: WorkerConfig, camera, watche
         watch = watcher if recorder is None else (lambda env: (recorder(env), watcher(env)))
     try:
         record = run_trial(envs.get(trial.spec.task), policy, trial, replan=config.replan,
-                           time_limit_s=config.time_limit_s, watch=watch)  # fmt: skip
+                           time_limit_s=config.time_limit_s, watch=watch, perturb=config.perturb)  # fmt: skip
         if watcher is not None:
             record |= watcher.finish(record)
     except Exception as err:
