@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from zarr.codecs import BloscCodec, ZstdCodec
+from zarr.codecs import BloscCodec, Crc32cCodec, ZstdCodec
 
 from advdex_common.jaas import JAAS_DIM
 
@@ -25,6 +25,13 @@ META_CHUNK_EPISODES = 65536
 POINTS_CHUNK_EPISODES = 256
 LOWDIM_CODEC = BloscCodec(cname="lz4", clevel=5, shuffle="shuffle")
 IMAGE_CODEC = ZstdCodec(level=3)
+META_CODEC = ZstdCodec(level=0)  # zarr's default compressor
+# Every chunk carries a crc32c of its compressed bytes, so a flipped or truncated chunk file is refused on read
+# rather than decoded into wrong numbers (docs/store.md, "Integrity"); 4 bytes a chunk.
+CHECKSUM = Crc32cCodec()
+# Every chunk is written, even one that is all fill value (zarr skips those by default): a reader can then tell a
+# deleted chunk file from an all-zero chunk (advdex_common.store.integrity).
+WRITE_CONFIG = {"write_empty_chunks": True}
 
 
 @dataclass(frozen=True)

@@ -11,6 +11,7 @@ from advdex_common.errors import InputError
 from advdex_common.jaas import JAAS_VERSION, SLOT_NAMES
 from advdex_common.store.actions import next_state_actions
 from advdex_common.store.episode import Episode
+from advdex_common.store.integrity import EVERY_CHUNK_WRITTEN, GuardedArray, check_chunks, verify_array
 from advdex_common.store.layout import (
     EPISODE_EMBODIMENT,
     EPISODE_ENDS,
@@ -30,17 +31,21 @@ from advdex_common.store.stats import STAT_KEYS
 
 @dataclass
 class StoreArrays:
-    """The store's zarr arrays, read lazily; optional ones are None when absent."""
+    """The store's zarr arrays, read lazily (through GuardedArray: a damaged chunk is an InputError naming it);
+    optional ones are None when absent."""
 
-    jaas: zarr.Array
-    jaas_mask: zarr.Array
-    native: zarr.Array
-    image: zarr.Array | None = None
-    tactile: zarr.Array | None = None
-    object_pose: zarr.Array | None = None
-    object_points: zarr.Array | None = None
-    action: zarr.Array | None = None
-    action_mask: zarr.Array | None = None
+    jaas: GuardedArray
+    jaas_mask: GuardedArray
+    native: GuardedArray
+    image: GuardedArray | None = None
+    tactile: GuardedArray | None = None
+    object_pose: GuardedArray | None = None
+    object_points: GuardedArray | None = None
+    action: GuardedArray | None = None
+    action_mask: GuardedArray | None = None
+
+    def present(self) -> dict[str, GuardedArray]:
+        return {name: array for name, array in vars(self).items() if array is not None}
 
 
 class JaasStore:
@@ -117,6 +122,12 @@ class JaasStore:
             action_mask=a.action_mask[rows] if a.action_mask is not None else None,
         )  # fmt: skip
 
+    def verify(self) -> None:
+        """Decode every chunk of every array and check every float is finite (``jaas-map validate``); InputError
+        naming the store, the array and the chunk or the first bad index."""
+        for array in self.arrays.present().values():
+            verify_array(self.url, array)
+
     def close(self) -> None:
         self._group.store.close()
 
@@ -174,8 +185,9 @@ def _check_attrs(url: str, attrs: dict) -> None:
         raise InputError(f"{url}: attribute stats must hold {', '.join(STAT_KEYS)} lists of 108 values")
 
 
-def _array(url: str, group: zarr.Group, path: str, dtype, shape: tuple, required: bool) -> zarr.Array | None:
-    """The array at ``path`` checked against dtype and shape (None = any length), or None if absent."""
+def _array(url: str, group: zarr.Group, path: str, dtype, shape: tuple, required: bool) -> GuardedArray | None:
+    """The array at ``path`` checked against dtype, shape (None = any length) and, in a store that wrote every
+    chunk, its chunks' presence; or None if absent."""
     try:
         array = group[path]
     except KeyError:
@@ -194,7 +206,9 @@ def _array(url: str, group: zarr.Group, path: str, dtype, shape: tuple, required
             raise InputError(f"{url}: {path} has dtype {array.dtype}, expected strings")
     elif array.dtype != np.dtype(dtype):
         raise InputError(f"{url}: {path} has dtype {array.dtype}, expected {np.dtype(dtype)}")
-    return array
+    if group.attrs.get(EVERY_CHUNK_WRITTEN) is True:
+        check_chunks(url, array)
+    return GuardedArray(url, array)
 
 
 def _field(url: str, group: zarr.Group, field: Field, n_rows: int) -> zarr.Array | None:

@@ -15,7 +15,9 @@ import zarr
 from advdex_common.errors import InputError
 from advdex_common.jaas import JAAS_DIM, JAAS_VERSION, SLOT_NAMES
 from advdex_common.store.episode import Episode, tails_of, validate_episode
+from advdex_common.store.integrity import EVERY_CHUNK_WRITTEN
 from advdex_common.store.layout import (
+    CHECKSUM,
     EPISODE_EMBODIMENT,
     EPISODE_ENDS,
     EPISODE_ORIGIN,
@@ -27,10 +29,12 @@ from advdex_common.store.layout import (
     LOWDIM_CHUNK_FRAMES,
     LOWDIM_CODEC,
     META_CHUNK_EPISODES,
+    META_CODEC,
     OBJECT_POINTS,
     POINTS_CHUNK_EPISODES,
     STORE_FORMAT,
     STORE_VERSION,
+    WRITE_CONFIG,
 )
 from advdex_common.store.location import Location, build_location, publish
 from advdex_common.store.stats import MaskedStats
@@ -127,6 +131,7 @@ class StoreWriter:
             "frame": frame,
             "slot_names": list(SLOT_NAMES),
             "provenance": provenance,
+            EVERY_CHUNK_WRITTEN: True,
         }
         self._build = build_location(self._target)
         self._discard = weakref.finalize(self, self._build.remove)
@@ -205,7 +210,7 @@ class StoreWriter:
             chunk = self._image_chunk if is_image else LOWDIM_CHUNK_FRAMES
             (images if is_image else lowdim)[field.name] = self._root.create_array(
                 field.path, shape=(0, *tail), dtype=field.dtype, chunks=(chunk, *tail),
-                compressors=IMAGE_CODEC if is_image else LOWDIM_CODEC,
+                compressors=(IMAGE_CODEC if is_image else LOWDIM_CODEC, CHECKSUM), config=WRITE_CONFIG,
             )  # fmt: skip
         rows = LOWDIM_CHUNK_FRAMES * LOWDIM_BATCH_CHUNKS
         self._appenders = [_Appender(lowdim, rows, on_write=lambda b: self._stats.update(b["jaas"], b["jaas_mask"]))]
@@ -217,18 +222,23 @@ class StoreWriter:
     def _write_meta(self) -> None:
         n_episodes = len(self._ends)
         chunk = min(n_episodes, META_CHUNK_EPISODES)
-        ends = self._root.create_array(EPISODE_ENDS, shape=(n_episodes,), dtype=np.int64, chunks=(chunk,))
+        meta = dict(chunks=(chunk,), compressors=(META_CODEC, CHECKSUM), config=WRITE_CONFIG)
+        ends = self._root.create_array(EPISODE_ENDS, shape=(n_episodes,), dtype=np.int64, **meta)
         ends[:] = np.asarray(self._ends, np.int64)
         labels = {EPISODE_STRINGS[key]: values for key, values in self._labels.items()}
         labels[EPISODE_ORIGIN] = self._origins
         if self._episode_embodiments is not None:
             labels[EPISODE_EMBODIMENT] = self._episode_embodiments
         for path, values in labels.items():
-            self._root.create_array(path, shape=(n_episodes,), dtype=str, chunks=(chunk,))[:] = np.array(values)
+            self._root.create_array(path, shape=(n_episodes,), dtype=str, **meta)[:] = np.array(values)
         if self._object_points:
             points = np.stack(self._object_points)
             self._root.create_array(
-                OBJECT_POINTS.path, data=points, chunks=(min(n_episodes, POINTS_CHUNK_EPISODES), *points.shape[1:])
+                OBJECT_POINTS.path,
+                data=points,
+                chunks=(min(n_episodes, POINTS_CHUNK_EPISODES), *points.shape[1:]),
+                compressors=(META_CODEC, CHECKSUM),
+                config=WRITE_CONFIG,
             )
 
 
