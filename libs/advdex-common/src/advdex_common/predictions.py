@@ -31,6 +31,8 @@ import zarr
 
 from advdex_common.errors import InputError
 from advdex_common.jaas import JAAS_DIM, JAAS_VERSION
+from advdex_common.store.integrity import EVERY_CHUNK_WRITTEN, guard
+from advdex_common.store.layout import CHECKSUM, META_CODEC, WRITE_CONFIG
 from advdex_common.store.location import Location, build_location, open_group_readonly, publish
 
 FORMAT = "jaas-predictions"
@@ -38,6 +40,7 @@ VERSION = 1
 _REQUIRED = ("data/pred", "data/gt", "data/mask", "data/state", "meta/sample_episode", "meta/sample_frame")
 _STRINGS = ("meta/sample_task", "meta/sample_domain")
 _OPTIONAL = ("meta/object_points", *_STRINGS)
+_MAY_BE_NAN = ("data/pred",)  # a diverged model's output: hand-metrics counts it (n_invalid, exit 3)
 
 
 @dataclass(frozen=True)
@@ -72,6 +75,8 @@ def _validate(arrays: dict[str, np.ndarray | None], where: str) -> None:
     if pred.ndim != 3 or pred.shape[2] != JAAS_DIM:
         raise InputError(f"{where}: data/pred must have shape (M, H, {JAAS_DIM}), got {pred.shape}")
     m, h, _ = pred.shape
+    if m == 0 or h == 0:
+        raise InputError(f"{where}: data/pred has shape {pred.shape}: the store holds no predicted sample")
     expected = {
         "data/gt": (m, h, JAAS_DIM),
         "data/mask": (m, h, JAAS_DIM),
@@ -92,12 +97,12 @@ def _validate(arrays: dict[str, np.ndarray | None], where: str) -> None:
         raise InputError(f"{where}: meta/object_points must have shape ({m}, P, 3), got {points.shape}")
     for name in ("data/pred", "data/gt", "data/state", "meta/object_points"):
         got = arrays.get(name)
-        if got is not None and not np.issubdtype(got.dtype, np.floating):
+        if got is not None and got.dtype.kind != "f":  # (issubdtype raises on numpy's StringDType)
             raise InputError(f"{where}: {name} must be floating point, got {got.dtype}")
-    if arrays["data/mask"].dtype != bool:
+    if arrays["data/mask"].dtype.kind != "b":
         raise InputError(f"{where}: data/mask must be bool, got {arrays['data/mask'].dtype}")
     for name in ("meta/sample_episode", "meta/sample_frame"):
-        if not np.issubdtype(arrays[name].dtype, np.integer):
+        if arrays[name].dtype.kind not in "iu":
             raise InputError(f"{where}: {name} must be integer, got {arrays[name].dtype}")
 
 
@@ -146,20 +151,33 @@ def write_predictions(
             jaas_version=JAAS_VERSION,
             source_store=str(source_store),
             checkpoint=str(checkpoint),
+            **{EVERY_CHUNK_WRITTEN: True},
         )
         group = zarr.create_group(build.zarr_store(read_only=False), attributes=attributes)
         for key, value in arrays.items():
             if value is None:
                 continue
+            codecs = dict(compressors=(META_CODEC, CHECKSUM), config=WRITE_CONFIG)
             if value.dtype.kind == "U":
-                group.create_array(key, shape=value.shape, dtype=str)[:] = value
+                group.create_array(key, shape=value.shape, dtype=str, **codecs)[:] = value
             else:
                 dtype = np.int64 if key in ("meta/sample_episode", "meta/sample_frame") else value.dtype
-                group.create_array(key, data=value.astype(dtype, copy=False))
+                group.create_array(key, data=value.astype(dtype, copy=False), **codecs)
         publish(build, target, overwrite)
     finally:
         build.remove()
     return url
+
+
+def _read(url: str, group: zarr.Group, name: str) -> np.ndarray:
+    """The whole array ``name``, its chunks checked and decoded (InputError naming a damaged one)."""
+    try:
+        array = group[name]
+    except Exception as err:  # unreadable metadata: zarr raises several types
+        raise InputError(f"{url}: {name} cannot be read ({type(err).__name__}: {err})") from None
+    if not isinstance(array, zarr.Array):
+        raise InputError(f"{url}: {name} is a group, expected an array")
+    return guard(url, group, array, finite=name not in _MAY_BE_NAN)[...]
 
 
 def open_predictions(url: str | os.PathLike) -> PredictionStore:
@@ -179,8 +197,8 @@ def open_predictions(url: str | os.PathLike) -> PredictionStore:
         missing = [name for name in _REQUIRED if name not in group]
         if missing:
             raise InputError(f"{url}: missing required array(s) {', '.join(missing)}")
-        arrays = {name: group[name][...] for name in _REQUIRED}
-        arrays |= {name: group[name][...] if name in group else None for name in _OPTIONAL}
+        arrays = {name: _read(url, group, name) for name in _REQUIRED}
+        arrays |= {name: _read(url, group, name) if name in group else None for name in _OPTIONAL}
     finally:
         group.store.close()
     _validate(arrays, url)

@@ -81,10 +81,16 @@ def inspect_command(
 
 
 @app.command("validate")
-def validate_command(store: Annotated[str | None, typer.Argument(help="store path or URL")] = None) -> None:
-    """Check a store against the format; exit 0 and print its path, or exit 2 saying what is wrong."""
+def validate_command(
+    store: Annotated[str | None, typer.Argument(help="store path or URL")] = None,
+    quick: Annotated[bool, typer.Option(help="check only metadata and chunk presence, decode no chunk")] = False,
+) -> None:
+    """Check a store against the format, decode every chunk and check every float is finite; exit 0 and print
+    its path, or exit 2 saying what is wrong (store, array, chunk or first bad index)."""
     for url in paths_from_args_or_stdin([store] if store else None):
-        open_store(url)
+        with open_store(url) as opened:
+            if not quick:
+                opened.verify()
         emit(url)
 
 

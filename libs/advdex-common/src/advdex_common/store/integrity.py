@@ -32,6 +32,14 @@ async def _listed(store, prefix: str) -> set[str]:
     return {key async for key in store.list_prefix(prefix)}
 
 
+def guard(url: str, group: zarr.Group, array: zarr.Array, *, finite: bool = True) -> GuardedArray:
+    """``array`` of the store at ``url`` read through GuardedArray, its chunk keys checked first where the store
+    wrote every chunk."""
+    if group.attrs.get(EVERY_CHUNK_WRITTEN) is True:
+        check_chunks(url, array)
+    return GuardedArray(url, array, finite=finite)
+
+
 def check_chunks(url: str, array: zarr.Array) -> None:
     """InputError naming the first chunk of ``array`` that is not in the store."""
     expected = chunk_keys(array)
@@ -94,10 +102,11 @@ def _first_not_finite(url: str, path: str, values: np.ndarray, offset: tuple[int
 
 class GuardedArray:
     """A zarr array whose reads raise one InputError (store, array, chunk) instead of a codec's exception, and
-    whose float reads must be finite. Everything else (shape, dtype, chunks...) is the array's own."""
+    whose float reads must be finite unless ``finite`` is False (predictions may hold a diverged model's NaN:
+    hand-metrics counts those). Everything else (shape, dtype, chunks...) is the array's own."""
 
-    def __init__(self, url: str, array: zarr.Array):
-        self._url, self._array = url, array
+    def __init__(self, url: str, array: zarr.Array, *, finite: bool = True):
+        self._url, self._array, self._finite = url, array, finite
         self.oindex = _GuardedIndexer(self, array.oindex)
 
     def __getattr__(self, name: str):
@@ -116,7 +125,12 @@ class GuardedArray:
             raise
         except Exception as err:
             raise _undecodable(self._url, self._array, err) from None
-        if isinstance(values, np.ndarray) and values.dtype.kind == "f" and not np.isfinite(values).all():
+        if (
+            self._finite
+            and isinstance(values, np.ndarray)
+            and values.dtype.kind == "f"
+            and not np.isfinite(values).all()
+        ):
             verify_array(self._url, self._array)  # names the first bad index in the whole array
         return values
 

@@ -11,7 +11,7 @@ from advdex_common.errors import InputError
 from advdex_common.jaas import JAAS_VERSION, SLOT_NAMES
 from advdex_common.store.actions import next_state_actions
 from advdex_common.store.episode import Episode
-from advdex_common.store.integrity import EVERY_CHUNK_WRITTEN, GuardedArray, check_chunks, verify_array
+from advdex_common.store.integrity import GuardedArray, guard, verify_array
 from advdex_common.store.layout import (
     EPISODE_EMBODIMENT,
     EPISODE_ENDS,
@@ -206,9 +206,7 @@ def _array(url: str, group: zarr.Group, path: str, dtype, shape: tuple, required
             raise InputError(f"{url}: {path} has dtype {array.dtype}, expected strings")
     elif array.dtype != np.dtype(dtype):
         raise InputError(f"{url}: {path} has dtype {array.dtype}, expected {np.dtype(dtype)}")
-    if group.attrs.get(EVERY_CHUNK_WRITTEN) is True:
-        check_chunks(url, array)
-    return GuardedArray(url, array)
+    return guard(url, group, array)
 
 
 def _field(url: str, group: zarr.Group, field: Field, n_rows: int) -> zarr.Array | None:
