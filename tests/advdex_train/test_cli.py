@@ -169,4 +169,4 @@ def test_features_and_tsne(monkeypatch, capsys, stores, trained, tmp_path):
     assert -1 <= summary["silhouette"] <= 1 and summary["points"] == 60
     assert summary["probe_balanced_accuracy"] > summary["probe_chance"]  # tinted images: domains are visible
     code, _, err = run_main(monkeypatch, capsys, "tsne", tmp_path / "t.png", "--out", tmp_path / "u.png")
-    assert code == 2 and "not a features .npz" in err
+    assert code == 2 and "t.png: not a readable .npz file" in err

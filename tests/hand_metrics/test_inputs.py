@@ -141,5 +141,5 @@ def test_keypoint_file_errors(tmp_path):
     with pytest.raises(InputError, match="object_points has points up to 4330.1 m .* expected metres"):
         load(path)
     path.write_bytes(b"not a zip")
-    with pytest.raises(InputError, match="cannot read keypoint file"):
+    with pytest.raises(InputError, match="not a readable .npz file"):
         load(path)

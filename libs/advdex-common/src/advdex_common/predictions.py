@@ -40,7 +40,6 @@ VERSION = 1
 _REQUIRED = ("data/pred", "data/gt", "data/mask", "data/state", "meta/sample_episode", "meta/sample_frame")
 _STRINGS = ("meta/sample_task", "meta/sample_domain")
 _OPTIONAL = ("meta/object_points", *_STRINGS)
-_MAY_BE_NAN = ("data/pred",)  # a diverged model's output: hand-metrics counts it (n_invalid, exit 3)
 
 
 @dataclass(frozen=True)
@@ -170,14 +169,15 @@ def write_predictions(
 
 
 def _read(url: str, group: zarr.Group, name: str) -> np.ndarray:
-    """The whole array ``name``, its chunks checked and decoded (InputError naming a damaged one)."""
+    """The whole array ``name``, its chunks checked and decoded (InputError naming a damaged one). NaN is read as
+    it is: hand-metrics counts a diverged model's NaN predictions (exit 3) and refuses NaN in valid ground truth."""
     try:
         array = group[name]
     except Exception as err:  # unreadable metadata: zarr raises several types
         raise InputError(f"{url}: {name} cannot be read ({type(err).__name__}: {err})") from None
     if not isinstance(array, zarr.Array):
         raise InputError(f"{url}: {name} is a group, expected an array")
-    return guard(url, group, array, finite=name not in _MAY_BE_NAN)[...]
+    return guard(url, group, array, finite=False)[...]
 
 
 def open_predictions(url: str | os.PathLike) -> PredictionStore:

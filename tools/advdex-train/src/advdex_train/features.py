@@ -10,6 +10,7 @@ import torch
 
 from advdex_common.errors import InputError
 from advdex_common.files import write_atomic
+from advdex_common.loaders import load_npz
 from advdex_common.policy import load_checkpoint
 from advdex_common.policy.device import pick_device
 from advdex_train.config import MixtureEntry
@@ -62,11 +63,7 @@ def export_features(
 
 def load_features(path: str) -> dict[str, np.ndarray]:
     """A FILE.npz from ``export_features`` (read without pickle), checked."""
-    try:
-        with np.load(path, allow_pickle=False) as f:
-            data = {key: f[key] for key in f.files}
-    except (OSError, ValueError) as err:
-        raise InputError(f"{path}: not a features .npz ({type(err).__name__}: {err})") from None
+    data = load_npz(path)
     missing = [key for key in FEATURE_KEYS if key not in data]
     if missing:
         raise InputError(f"{path}: missing {', '.join(missing)}; expected the output of advdex-train features")

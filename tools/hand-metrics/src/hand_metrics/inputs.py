@@ -9,10 +9,12 @@ import numpy as np
 
 from advdex_common.errors import InputError
 from advdex_common.jaas import FINGER_JOINTS, HAND_DIM, HANDS, WRIST_R6D, hands_present
+from advdex_common.loaders import load_npz
 from advdex_common.predictions import PredictionStore, open_predictions
+from advdex_common.units import MAX_TRANSLATION_M
 
 N_KEYPOINTS = 21
-MAX_RADIUS_M = 5.0  # farther than this from the origin: the input is in millimetres, not metres
+MAX_RADIUS_M = MAX_TRANSLATION_M  # farther than this from the origin: the input is in millimetres, not metres
 
 
 @dataclass(frozen=True)
@@ -93,6 +95,14 @@ def _check_metres(points: np.ndarray | None, where: str, valid: np.ndarray | Non
         )
 
 
+def _numbers(source: str, name: str, values) -> np.ndarray:
+    """``values`` as float64; InputError for strings, objects or anything else that is not real numbers."""
+    values = np.asarray(values)
+    if values.dtype.kind not in "biuf":
+        raise InputError(f"{source}: {name} must be real numbers, got dtype {values.dtype}")
+    return values.astype(np.float64)
+
+
 def from_arrays(
     pred,
     gt,
@@ -105,7 +115,7 @@ def from_arrays(
 ) -> HandKeypoints:
     """Keypoints of one hand in the keypoint-file layout: ``pred``, ``gt`` (M, H, 21, 3) metres, ``valid``
     (M, H, 21) bool, ``object_points`` (M, P, 3), ``state_keypoints`` (M, 21, 3)."""
-    pred, gt = np.asarray(pred, np.float64), np.asarray(gt, np.float64)
+    pred, gt = _numbers(source, "pred", pred), _numbers(source, "gt", gt)
     if pred.ndim != 4 or pred.shape[2:] != (N_KEYPOINTS, 3):
         raise InputError(f"{source}: pred must have shape (M, H, {N_KEYPOINTS}, 3), got {pred.shape}")
     if gt.shape != pred.shape:
@@ -123,13 +133,13 @@ def from_arrays(
         )
     if object_points is not None:
         object_points = np.asarray(object_points)
-        if not np.issubdtype(object_points.dtype, np.floating):
-            object_points = object_points.astype(np.float64)
+        if object_points.dtype.kind != "f":
+            object_points = _numbers(source, "object_points", object_points)
         if object_points.ndim != 3 or object_points.shape[0] != m or object_points.shape[2] != 3:
             raise InputError(f"{source}: object_points must have shape ({m}, P, 3), got {object_points.shape}")
     state = state_valid = None
     if state_keypoints is not None:
-        state = np.asarray(state_keypoints, np.float64)
+        state = _numbers(source, "state_keypoints", state_keypoints)
         if state.shape != (m, N_KEYPOINTS, 3):
             raise InputError(f"{source}: state_keypoints must have shape {(m, N_KEYPOINTS, 3)}, got {state.shape}")
         state = state[:, None]
@@ -154,11 +164,7 @@ _KEYPOINT_FILE_KEYS = ("pred", "gt", "valid", "object_points", "state_keypoints"
 def load_keypoint_file(path: str | os.PathLike) -> HandKeypoints:
     """Read a keypoint file (.npz): ``pred``, ``gt`` and the optional arrays of ``from_arrays``."""
     path = os.fspath(path)
-    try:
-        with np.load(path, allow_pickle=False) as npz:
-            arrays = {key: npz[key] for key in npz.files if key in _KEYPOINT_FILE_KEYS}
-    except (OSError, ValueError) as err:
-        raise InputError(f"cannot read keypoint file {path}: {err}") from None
+    arrays = load_npz(path, _KEYPOINT_FILE_KEYS)
     missing = [key for key in ("pred", "gt") if key not in arrays]
     if missing:
         raise InputError(f"keypoint file {path} has no {' or '.join(missing)} array (expected pred, gt (M, H, 21, 3))")

@@ -7,6 +7,7 @@ import sys
 from enum import StrEnum
 from typing import Annotated
 
+import numpy as np
 import typer
 
 from advdex_common.cli import emit, paths_from_args_or_stdin, run_cli, stderr
@@ -51,13 +52,18 @@ def convert_command(
     ] = PoseSpace.flat,
     overwrite: Annotated[bool, typer.Option(help="replace an existing store at --out")] = False,
     quiet: Annotated[bool, typer.Option(help="no progress on stderr")] = False,
+    scale: Annotated[
+        float, typer.Option(help="multiply input lengths (positions, object points) by this: 0.001 for millimetres")
+    ] = 1.0,
 ) -> None:
     """Convert trajectories into one JAAS store and print its path."""
     if fps is not None and not fps > 0:
         raise InputError(f"--fps must be positive, got {fps}")
+    if not (np.isfinite(scale) and scale > 0):
+        raise InputError(f"--scale must be a positive number, got {scale}")
     options = ConvertOptions(source=source, domain=domain, task=task, instruction=instruction, fps=fps,
                              frame=frame.value, mapping=mapping, mano_pose=mano_pose.value, overwrite=overwrite,
-                             quiet=quiet)  # fmt: skip
+                             quiet=quiet, scale=scale)  # fmt: skip
     emit(convert(paths_from_args_or_stdin(inputs), out, options))
 
 

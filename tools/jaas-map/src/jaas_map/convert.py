@@ -19,6 +19,7 @@ from jaas_map.readers.lerobot import is_lerobot_dir, read_lerobot
 from jaas_map.readers.mano import read_mano
 from jaas_map.readers.native import read_native
 from jaas_map.readers.source import SourceEpisode
+from jaas_map.units import in_metres
 
 DEFAULT_DOMAIN = {"mano": "human", "dexh13": "dexh13", "gripper": "gripper"}
 
@@ -35,6 +36,7 @@ class ConvertOptions:
     mano_pose: str = "flat"  # flat | mean
     overwrite: bool = False
     quiet: bool = False
+    scale: float = 1.0  # lengths of the inputs -> metres (0.001 for millimetres)
 
 
 def expand_inputs(inputs: list[str], source: str) -> list[str]:
@@ -68,7 +70,12 @@ def default_out(first_input: str) -> str:
 
 
 def read_sources(paths: list[str], options: ConvertOptions):
-    """Yield the source episodes of every input."""
+    """Yield the source episodes of every input, in metres (``units.in_metres``: scaled and range-checked)."""
+    for source in _read_native_units(paths, options):
+        yield in_metres(source, options.scale)
+
+
+def _read_native_units(paths: list[str], options: ConvertOptions):
     if options.source == "lerobot":
         if not options.mapping:
             raise InputError("--from lerobot needs --mapping FILE naming which columns are which native joints")

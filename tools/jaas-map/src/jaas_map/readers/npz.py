@@ -2,40 +2,23 @@
 
 from __future__ import annotations
 
-import zipfile
 from pathlib import Path
 
 import numpy as np
 
 from advdex_common.errors import InputError
+from advdex_common.loaders import load_npz
 from advdex_common.store.origin import SimOrigin
 
 TWO_PI = 2 * np.pi
 
 
 class NpzInput:
-    """The arrays of one ``.npz`` file, loaded without pickle."""
+    """The arrays of one ``.npz`` file, loaded without pickle (``advdex_common.loaders.load_npz``)."""
 
     def __init__(self, path: str | Path):
         self.path = str(path)
-        try:
-            with np.load(path, allow_pickle=False) as data:
-                self.arrays = {key: self._read(data, key) for key in data.files}
-        except FileNotFoundError:
-            raise InputError(f"{self.path}: file not found") from None
-        except (zipfile.BadZipFile, OSError, EOFError) as err:
-            raise InputError(f"{self.path}: not a readable .npz file ({err})") from None
-
-    def _read(self, data, key: str) -> np.ndarray:
-        try:
-            return data[key]
-        except ValueError as err:
-            if "allow_pickle" in str(err):
-                raise InputError(
-                    f"{self.path}: key {key!r} holds Python objects that need pickle, which is never loaded; "
-                    "save plain numeric arrays and strings (np.savez with arrays, not dicts or lists of objects)"
-                ) from None
-            raise
+        self.arrays = load_npz(path)
 
     def has(self, key: str) -> bool:
         return key in self.arrays
@@ -51,7 +34,10 @@ class NpzInput:
                 f"{self.path}: missing {what} (accepted keys: {', '.join(aliases)}); "
                 f"found keys: {', '.join(sorted(self.arrays)) or 'none'}"
             )
-        return self.arrays[key]
+        value = self.arrays[key]
+        if value.ndim == 0:
+            raise InputError(f"{self.path}: {key!r} is a single value (shape ()), expected one row per frame")
+        return value
 
     def text(self, key: str) -> str | None:
         if key not in self.arrays:
