@@ -54,5 +54,18 @@ def load_json(path: str | os.PathLike, what: str = "JSON file"):
         raise InputError(f"{path}: not a readable {what} ({_reason(err)})") from None
 
 
+def load_safetensors(path: str | os.PathLike, device: str = "cpu") -> dict:
+    """The tensors of a ``.safetensors`` file; InputError when it is missing, truncated or not one."""
+    from safetensors.torch import load_file  # imports torch: only the tools that read weights pay for it
+
+    path = os.fspath(path)
+    try:
+        return load_file(path, device=device)
+    except FileNotFoundError:
+        raise InputError(f"{path}: file not found") from None
+    except Exception as err:  # SafetensorError, OSError, header JSON errors
+        raise InputError(f"{path}: not a readable .safetensors file ({_reason(err)})") from None
+
+
 def _reason(err: BaseException) -> str:
     return f"{type(err).__name__}: {' '.join(str(err).split())}"[:200]

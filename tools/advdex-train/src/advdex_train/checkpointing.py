@@ -14,13 +14,15 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import torch
-from safetensors.torch import load_file, save_file
+from safetensors.torch import save_file
 
 from advdex_common.errors import InputError
+from advdex_common.loaders import load_json, load_safetensors
 from advdex_common.policy import AdvDexPolicy, load_checkpoint, save_checkpoint
-from advdex_common.policy.checkpoint import EMA_PREFIX
+from advdex_common.policy.checkpoint import EMA_PREFIX, check_shapes
 
 STATE_FORMAT = "advdex-training-state"
+_STATE_KEYS = {"step", "param_groups", "scheduler"}
 
 
 class MetricsLog:
@@ -88,13 +90,13 @@ def read_state(directory: str) -> Resumed:
     state_path, tensors_path = root / "training_state" / "state.json", root / "training_state" / "optimizer.safetensors"
     if not state_path.is_file() or not tensors_path.is_file():
         raise InputError(f"{directory}: training_state/ is missing; this checkpoint cannot be resumed")
-    state = json.loads(state_path.read_text())
-    if state.get("format") != STATE_FORMAT:
+    state = load_json(state_path, "training state")
+    if not isinstance(state, dict) or state.get("format") != STATE_FORMAT or not _STATE_KEYS <= set(state):
         raise InputError(f"{directory}: training_state/state.json is not an {STATE_FORMAT} file")
-    weights = load_file(root / "model.safetensors")
+    weights = load_safetensors(root / "model.safetensors")
     ema = {k[len(EMA_PREFIX) :]: v for k, v in weights.items() if k.startswith(EMA_PREFIX)}
     metrics = (root / "metrics.jsonl").read_text().splitlines()
-    return Resumed(root, config, model.train(), ema, load_file(tensors_path), state, metrics)
+    return Resumed(root, config, model.train(), ema, load_safetensors(tensors_path), state, metrics)
 
 
 def restore_optimizer(resumed: Resumed, optimizer: torch.optim.Optimizer, scheduler) -> int:
@@ -102,10 +104,17 @@ def restore_optimizer(resumed: Resumed, optimizer: torch.optim.Optimizer, schedu
     groups = resumed.state["param_groups"]
     if [len(g["params"]) for g in groups] != [len(g["params"]) for g in optimizer.param_groups]:
         raise InputError(f"{resumed.directory}: the optimiser state does not fit this model's parameter groups")
+    params = [p for group in optimizer.param_groups for p in group["params"]]
     per_param: dict[int, dict] = {}
     for key, tensor in resumed.optimizer.items():
-        index, name = key.split(".", 1)
+        index, _, name = key.partition(".")
+        if not index.isdigit() or int(index) >= len(params):
+            raise InputError(f"{resumed.directory}: optimizer.safetensors has tensor {key!r}, not one of this model's")
         per_param.setdefault(int(index), {})[name] = tensor
+    for index, entry in per_param.items():  # AdamW's moments have their parameter's shape
+        moments = {f"{index}.{name}": tensor for name, tensor in entry.items() if name != "step"}
+        expected = dict.fromkeys(moments, params[index])
+        check_shapes(f"{resumed.directory}: optimizer.safetensors", moments, expected, f"parameter {index}")
     device = next(iter(optimizer.param_groups[0]["params"])).device
     state = {i: {k: v.to(device) if k != "step" else v for k, v in s.items()} for i, s in per_param.items()}
     optimizer.load_state_dict({"state": state, "param_groups": [{**g, "betas": tuple(g["betas"])} for g in groups]})

@@ -18,11 +18,11 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 import torch
-from safetensors import SafetensorError
-from safetensors.torch import load_file, save_file
+from safetensors.torch import save_file
 
 from advdex_common.errors import InputError
 from advdex_common.jaas import JAAS_VERSION
+from advdex_common.loaders import load_json, load_safetensors
 from advdex_common.policy.config import PolicyConfig
 from advdex_common.policy.model import AdvDexPolicy
 from advdex_common.store.layout import STORE_VERSION
@@ -107,19 +107,28 @@ def load_checkpoint(directory: str | os.PathLike, *, use_ema: bool = True, map_l
         policy_config, _read_json(root, "stats.json"), _read_json(root, "domains.json"), pretrained=False
     )
     device = torch.device(map_location)
-    try:
-        tensors = load_file(root / "model.safetensors", device=str(device))
-    except SafetensorError as err:
-        raise InputError(f"{root}: model.safetensors cannot be read ({err})") from None
+    tensors = load_safetensors(root / "model.safetensors", device=str(device))
     state = {k: v for k, v in tensors.items() if not k.startswith(EMA_PREFIX)}
     if use_ema:
         state.update({k[len(EMA_PREFIX) :]: v for k, v in tensors.items() if k.startswith(EMA_PREFIX)})
+    check_shapes(f"{root}: model.safetensors", state, model.state_dict(), "the model config.json describes")
     missing, unexpected = model.load_state_dict(state, strict=False)
     if missing or unexpected:
         raise InputError(
             f"{root}: model.safetensors does not fit config.json: missing {missing[:3]}, unexpected {unexpected[:3]}"
         )
     return model.to(device).eval()
+
+
+def check_shapes(where: str, saved: dict[str, torch.Tensor], expected: dict[str, torch.Tensor], whose: str) -> None:
+    """InputError naming the first tensor (in ``expected``'s order) whose saved shape differs, with both shapes:
+    ``load_state_dict`` would raise a RuntimeError listing every one instead."""
+    for key, tensor in expected.items():
+        if key in saved and tuple(saved[key].shape) != tuple(tensor.shape):
+            raise InputError(
+                f"{where}: tensor {key} has shape {tuple(saved[key].shape)}, but {whose} has "
+                f"{tuple(tensor.shape)}: the weights do not fit"
+            )
 
 
 def _config(model: AdvDexPolicy, extra: dict) -> dict:
@@ -180,9 +189,6 @@ def _write_json(path: Path, data) -> None:
 
 
 def _read_json(root: Path, name: str):
-    try:
-        return json.loads((root / name).read_text())
-    except FileNotFoundError:
-        raise InputError(f"{root}: {name} is missing") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as err:
-        raise InputError(f"{root}: {name} is not valid JSON ({err})") from None
+    if not (root / name).is_file():
+        raise InputError(f"{root}: {name} is missing")
+    return load_json(root / name, "checkpoint file")
