@@ -10,6 +10,7 @@ import typer
 from rich.console import Console
 
 from advdex_common.errors import InputError
+from advdex_common.signals import interrupt_on_signals
 
 EXIT_OK, EXIT_INTERNAL, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -24,7 +25,8 @@ def fail(message: str) -> None:
 def run_cli(app: typer.Typer) -> None:
     """Run a typer app and map exceptions to the contract's exit codes, with no traceback for bad input."""
     try:
-        code = typer.main.get_command(app).main(standalone_mode=False)
+        with interrupt_on_signals():
+            code = typer.main.get_command(app).main(standalone_mode=False)
         sys.exit(code if isinstance(code, int) else EXIT_OK)
     except typer.Exit as err:
         sys.exit(getattr(err, "exit_code", EXIT_OK))

@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from advdex_common.errors import InputError
+from advdex_common.signals import die_with_parent
 from advdex_common.threads import thread_share
 from advdex_eval.runner.execute import error_record, run_trial
 from advdex_eval.runner.plan import Trial
@@ -139,6 +140,7 @@ def worker_main(conn, config: WorkerConfig) -> None:
     """A worker's loop: build the policy, then run the trials it is sent until None or the pipe closes."""
     for signum in PARENT_SIGNALS:
         signal.signal(signum, signal.SIG_IGN)
+    die_with_parent()
     try:
         policy = build_policy(config.policy, config.context)
         if "torch" in sys.modules:
