@@ -65,12 +65,16 @@ def test_weights_that_do_not_fit_the_config(monkeypatch, capsys, ckpt):
     assert code == 2 and f"{ckpt}: model.safetensors: tensor" in line and "the weights do not fit" in line
 
 
-def test_truncated_optimizer_state(monkeypatch, capsys, ckpt):
-    path = ckpt / "training_state" / "optimizer.safetensors"
-    path.write_bytes(path.read_bytes()[:100])
+@pytest.mark.parametrize(
+    "name, message",
+    [("optimizer.safetensors", "not a readable .safetensors file"), ("state.json", "not a readable training state")],
+)
+def test_truncated_training_state(monkeypatch, capsys, ckpt, name, message):
+    path = ckpt / "training_state" / name
+    path.write_bytes(path.read_bytes()[:20])
     rehash(ckpt)
     code, _, err = run_main(monkeypatch, capsys, "--resume", ckpt, "--steps", "3", "--quiet")
-    assert code == 2 and f"{path}: not a readable .safetensors file" in one_line(err)
+    assert code == 2 and f"{path}: {message}" in one_line(err)
 
 
 def test_optimizer_state_of_other_shapes(monkeypatch, capsys, ckpt):
@@ -83,11 +87,3 @@ def test_optimizer_state_of_other_shapes(monkeypatch, capsys, ckpt):
     code, _, err = run_main(monkeypatch, capsys, "--resume", ckpt, "--steps", "3", "--quiet")
     line = one_line(err)
     assert code == 2 and f"optimizer.safetensors: tensor {key} has shape ({tensors[key].numel()},)" in line
-
-
-def test_truncated_state_json(monkeypatch, capsys, ckpt):
-    path = ckpt / "training_state" / "state.json"
-    path.write_text(path.read_text()[:20])
-    rehash(ckpt)
-    code, _, err = run_main(monkeypatch, capsys, "--resume", ckpt, "--steps", "3", "--quiet")
-    assert code == 2 and f"{path}: not a readable training state" in one_line(err)
