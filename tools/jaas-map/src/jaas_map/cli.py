@@ -38,7 +38,7 @@ class PoseSpace(StrEnum):
 @app.command("convert")
 def convert_command(
     inputs: Annotated[list[str] | None, typer.Argument(help="files, directories or globs; stdin when omitted")] = None,
-    source: Annotated[str, typer.Option("--from", help="mano | dexh13 | gripper | hand:FILE.yaml | lerobot")] = ...,
+    source: Annotated[str, typer.Option("--from", help="mano | vitra | dexh13 | gripper | hand:FILE.yaml | lerobot")] = ...,
     out: Annotated[str | None, typer.Option(help="store path or URL (default: <stem>.jaas.zarr beside input)")] = None,
     domain: Annotated[str | None, typer.Option(help="domain label, e.g. human_glove, human_video, dexh13")] = None,
     task: Annotated[str | None, typer.Option(help="task name (overrides the files' own)")] = None,
@@ -49,6 +49,9 @@ def convert_command(
     mano_pose: Annotated[
         PoseSpace, typer.Option(help="MANO hand_pose relative to the flat hand or mean")
     ] = PoseSpace.flat,
+    mano_model: Annotated[
+        str | None, typer.Option(help="directory of your MANO model files: the subject's wrist joint from betas")
+    ] = None,
     overwrite: Annotated[bool, typer.Option(help="replace an existing store at --out")] = False,
     quiet: Annotated[bool, typer.Option(help="no progress on stderr")] = False,
 ) -> None:
@@ -56,8 +59,8 @@ def convert_command(
     if fps is not None and not fps > 0:
         raise InputError(f"--fps must be positive, got {fps}")
     options = ConvertOptions(source=source, domain=domain, task=task, instruction=instruction, fps=fps,
-                             frame=frame.value, mapping=mapping, mano_pose=mano_pose.value, overwrite=overwrite,
-                             quiet=quiet)  # fmt: skip
+                             frame=frame.value, mapping=mapping, mano_pose=mano_pose.value, mano_model=mano_model,
+                             overwrite=overwrite, quiet=quiet)  # fmt: skip
     emit(convert(paths_from_args_or_stdin(inputs), out, options))
 
 

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from advdex_common import jaas
 from advdex_common.cli import note, progress
 from advdex_common.embodiments import MappedHand, get_embodiment
 from advdex_common.errors import InputError
@@ -19,8 +20,10 @@ from jaas_map.readers.lerobot import is_lerobot_dir, read_lerobot
 from jaas_map.readers.mano import read_mano
 from jaas_map.readers.native import read_native
 from jaas_map.readers.source import SourceEpisode
+from jaas_map.readers.vitra import read_vitra
 
 DEFAULT_DOMAIN = {"mano": "human", "dexh13": "dexh13", "gripper": "gripper"}
+EPISODE_SUFFIX = {"vitra": ".npy"}  # the file each episode is, per source; .npz for the others
 
 
 @dataclass(frozen=True)
@@ -33,12 +36,15 @@ class ConvertOptions:
     frame: str = "world"
     mapping: str | None = None  # LeRobot mapping file
     mano_pose: str = "flat"  # flat | mean
+    mano_model: str | None = None  # directory of the user's MANO model files (the subject's J0 from betas)
     overwrite: bool = False
     quiet: bool = False
 
 
 def expand_inputs(inputs: list[str], source: str) -> list[str]:
-    """Files, directories (their ``*.npz``; a LeRobot data set stays one input) and glob patterns, in order."""
+    """Files, directories (their ``*.npz``, or ``*.npy`` for VITRA; a LeRobot data set stays one input) and glob
+    patterns, in order."""
+    suffix = EPISODE_SUFFIX.get(source, ".npz")
     out: list[str] = []
     for item in inputs:
         path = Path(item)
@@ -48,9 +54,9 @@ def expand_inputs(inputs: list[str], source: str) -> list[str]:
                 raise InputError(f"{item}: the pattern matches no file")
             out += matches
         elif path.is_dir() and not (source == "lerobot" and is_lerobot_dir(path)):
-            found = sorted(str(p) for p in path.glob("*.npz"))
+            found = sorted(str(p) for p in path.glob(f"*{suffix}"))
             if not found:
-                raise InputError(f"{item}: the directory holds no .npz file")
+                raise InputError(f"{item}: the directory holds no {suffix} file")
             out += found
         elif path.exists():
             out.append(item)
@@ -77,14 +83,17 @@ def read_sources(paths: list[str], options: ConvertOptions):
                 raise InputError(f"{path}: not a LeRobot data set directory (no meta/info.json)")
             yield from read_lerobot(path, options.mapping)
         return
-    embodiment = get_embodiment(options.source)
+    embodiment = get_embodiment("mano" if options.source == "vitra" else options.source)
+    suffix = EPISODE_SUFFIX.get(options.source, ".npz")
     for path in paths:
-        if not path.endswith(".npz"):
-            raise InputError(f"{path}: expected a .npz file for --from {options.source}")
-        if isinstance(embodiment, MappedHand):
+        if not path.endswith(suffix):
+            raise InputError(f"{path}: expected a {suffix} file for --from {options.source}")
+        if options.source == "vitra":
+            yield read_vitra(path)
+        elif isinstance(embodiment, MappedHand):
             yield read_native(path, embodiment)
         else:
-            yield read_mano(path, pose_space=options.mano_pose)
+            yield read_mano(path, pose_space=options.mano_pose, mano_model=options.mano_model)
 
 
 def to_episode(source: SourceEpisode, options: ConvertOptions, n_points: int | None) -> Episode:
@@ -92,6 +101,8 @@ def to_episode(source: SourceEpisode, options: ConvertOptions, n_points: int | N
     mask = np.broadcast_to(mask, jaas.shape).copy()
     if source.valid is not None:
         mask[~source.valid] = False  # a frame without labels observes no slot
+    for side, seen in (source.hand_valid or {}).items():
+        mask[~seen, jaas.hand_slice(side)] = False  # nor do a hand's slots in a frame that lost that hand
     task = options.task or source.task or "default"
     action = action_mask = None
     if source.action is not None:
@@ -146,6 +157,10 @@ def convert(inputs: list[str], out: str | None, options: ConvertOptions) -> str:
                 )
             resampled += source.object_points is not None and len(source.object_points) != n_points
             writer.add(episode)
+            for text in source.notes:
+                writer.add_note(text)
+    for text in writer.notes:
+        note(f"jaas-map: {text}", quiet=options.quiet)
     if resampled:
         note(f"jaas-map: resampled the object points of {resampled} episodes to {n_points} points", quiet=options.quiet)
     return out

@@ -45,6 +45,7 @@ def summarize(store: JaasStore) -> dict:
         "mask_coverage": {name: float(c) for name, c in zip(jaas.SLOT_NAMES, coverage, strict=True)},
         "stats": store.stats,
         "provenance": store.attrs.get("provenance", {}),
+        "notes": store.attrs.get("provenance", {}).get("notes", []),
     }
     return summary
 
@@ -85,6 +86,7 @@ def overview_table(summary: dict) -> Table:
         ("object points", "x".join(map(str, summary["object_points"])) if summary["object_points"] else "none"),
         ("object pose", "yes" if summary["object_pose"] else "no"),
         ("actions", summary["actions"]),
+        *(("note", text) for text in summary["notes"]),
     ]
     for key, value in rows:
         table.add_row(key, value)

@@ -186,6 +186,17 @@ class StoreWriter:
         self._discard.detach()
         return self.url
 
+    def add_note(self, text: str) -> None:
+        """One line for ``provenance.notes`` (``jaas-map inspect`` shows them): what a converter left out or
+        assumed, e.g. shape parameters it could not use. A note already there is not repeated."""
+        notes = self._attrs["provenance"].setdefault("notes", [])
+        if text not in notes:
+            notes.append(text)
+
+    @property
+    def notes(self) -> list[str]:
+        return list(self._attrs["provenance"].get("notes", []))
+
     def abort(self) -> None:
         """Drop the temporary store; nothing is written at the url."""
         self._closed = True

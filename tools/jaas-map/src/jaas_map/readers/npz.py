@@ -95,6 +95,16 @@ def check_array(path: str, key: str, value: np.ndarray, trailing: tuple[int, ...
     return value
 
 
+def check_flags(path: str, key: str, value, frames: int) -> np.ndarray:
+    """(T,) bool from per-frame flags given as bool or 0/1 (a list or an array)."""
+    value = np.asarray(value)
+    if value.shape != (frames,):
+        raise InputError(f"{path}: {key!r} has shape {value.shape}, expected ({frames},): one flag per frame")
+    if value.dtype != np.bool_ and not (value.dtype.kind in "iuf" and np.isin(value, (0, 1)).all()):
+        raise InputError(f"{path}: {key!r} must be bool (or 0/1), got dtype {value.dtype}")
+    return value.astype(bool)
+
+
 SIM_ORIGIN_KEYS = ("task", "variant", "region", "episode_seed")  # what advdex-eval demos writes of its reset
 
 
@@ -122,12 +132,7 @@ def read_streams(npz: NpzInput, frames: int) -> dict:
     if out["domain"] is not None and not out["domain"].strip():
         raise InputError(f"{path}: 'domain' is empty, expected a label such as 'human_glove' or 'dexh13'")
     if npz.has("valid"):
-        valid = npz.arrays["valid"]
-        if valid.shape != (frames,):
-            raise InputError(f"{path}: 'valid' has shape {valid.shape}, expected ({frames},): one flag per frame")
-        if valid.dtype != np.bool_ and not (valid.dtype.kind in "iu" and np.isin(valid, (0, 1)).all()):
-            raise InputError(f"{path}: 'valid' must be bool (or 0/1), got dtype {valid.dtype}")
-        out["valid"] = valid.astype(bool)
+        out["valid"] = check_flags(path, "valid", npz.arrays["valid"], frames)
     if npz.has("images"):
         images = npz.arrays["images"]
         if images.dtype != np.uint8:

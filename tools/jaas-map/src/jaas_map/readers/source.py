@@ -28,3 +28,5 @@ class SourceEpisode:
     domain: str | None = None  # the episode's domain label, when the file names one
     origin: str | None = None  # a simulator state the episode starts from (advdex-eval demos); else ``path``
     action: np.ndarray | None = None  # (T, 2D) the native command given at each frame, like ``native`` (robots)
+    hand_valid: dict[str, np.ndarray] | None = None  # side -> (T,) bool: False = that hand was not seen then
+    notes: tuple[str, ...] = ()  # what the reader left out or assumed, for the store's provenance notes
