@@ -16,7 +16,8 @@ from jaas_map.convert import ConvertOptions, convert
 from jaas_map.examples import FORMATS, write_examples
 from jaas_map.inspect_store import coverage_table, overview_table, stats_table, summarize
 
-COMMANDS = ("convert", "inspect", "validate", "merge", "example")
+COMMANDS = ("convert", "inspect", "validate", "merge", "example", "keypoints", "export")
+EXPORT_FORMATS = ("diffusion_policy",)
 app = typer.Typer(
     add_completion=False,
     no_args_is_help=True,
@@ -104,6 +105,33 @@ def merge_command(
     emit(merge_stores(urls, out, overwrite=overwrite, provenance=provenance, drop_partial=drop_partial))
 
 
+@app.command("keypoints")
+def keypoints_command(
+    store: Annotated[str | None, typer.Argument(help="store path or URL; stdin when omitted")] = None,
+    out: Annotated[str, typer.Option(help="the .npz to write")] = ...,
+    overwrite: Annotated[bool, typer.Option(help="replace an existing --out")] = False,
+) -> None:
+    """Write the 21 keypoints per hand of every frame (metres, OpenPose order, NaN where masked) to an .npz."""
+    from jaas_map.keypoints import write_keypoints  # imports torch: only for this command
+
+    emit(write_keypoints(open_store(_one_store(store)), out, overwrite=overwrite))
+
+
+@app.command("export")
+def export_command(
+    store: Annotated[str | None, typer.Argument(help="store path or URL; stdin when omitted")] = None,
+    fmt: Annotated[str, typer.Option("--format", help="diffusion_policy (a Zarr v2 replay buffer)")] = ...,
+    out: Annotated[str, typer.Option(help="the exported data set")] = ...,
+    overwrite: Annotated[bool, typer.Option(help="replace an existing --out")] = False,
+) -> None:
+    """Write a store in another toolkit's format and print its path."""
+    from jaas_map.export.diffusion_policy import export_diffusion_policy
+
+    if fmt not in EXPORT_FORMATS:
+        raise InputError(f"unknown export format {fmt!r}; expected one of {', '.join(EXPORT_FORMATS)}")
+    emit(export_diffusion_policy(open_store(_one_store(store)), out, overwrite=overwrite))
+
+
 @app.command("example")
 def example_command(
     fmt: Annotated[str, typer.Argument(help="mano | dexh13 | gripper")],
@@ -118,6 +146,14 @@ def example_command(
         raise InputError(f"-n and --frames must be positive, got {n} and {frames}")
     for path in write_examples(fmt, out_dir, n=n, frames=frames):
         emit(path)
+
+
+def _one_store(store: str | None) -> str:
+    """The one store a command reads: the argument, or the single path on stdin."""
+    urls = paths_from_args_or_stdin([store] if store else None)
+    if len(urls) != 1:
+        raise InputError(f"expected one store, got {len(urls)}: {', '.join(urls)}")
+    return urls[0]
 
 
 def main() -> None:

@@ -26,7 +26,7 @@ _NUMPY_GLOBALS = {
         (f"{core}.multiarray", "scalar"),
         (f"{core}.numeric", "_frombuffer"),
     )
-} | {("numpy", "ndarray"), ("numpy", "dtype")}
+} | {("numpy", "ndarray"), ("numpy", "dtype"), ("_codecs", "encode")}  # encode: bytes in a protocol-2 pickle
 
 
 class _NumpyOnlyUnpickler(pickle.Unpickler):

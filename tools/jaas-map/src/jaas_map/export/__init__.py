@@ -1,0 +1,1 @@
+"""Stores out to other toolkits' formats (``jaas-map export``)."""
