@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from advdex_common import jaas
+from advdex_common.jaas import hand_slice
 from advdex_common.cli import note, progress
 from advdex_common.embodiments import MappedHand, get_embodiment
 from advdex_common.errors import InputError
@@ -102,7 +102,7 @@ def to_episode(source: SourceEpisode, options: ConvertOptions, n_points: int | N
     if source.valid is not None:
         mask[~source.valid] = False  # a frame without labels observes no slot
     for side, seen in (source.hand_valid or {}).items():
-        mask[~seen, jaas.hand_slice(side)] = False  # nor do a hand's slots in a frame that lost that hand
+        mask[~seen, hand_slice(side)] = False  # nor do a hand's slots in a frame that lost that hand
     task = options.task or source.task or "default"
     action = action_mask = None
     if source.action is not None:
