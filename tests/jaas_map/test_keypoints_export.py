@@ -6,8 +6,8 @@ import json
 import numpy as np
 import zarr
 from scipy.spatial.transform import Rotation
-from typer.testing import CliRunner
 from tests.jaas_map.hand_oracle import chain_keypoints
+from typer.testing import CliRunner
 
 from advdex_common import jaas
 from advdex_common.skeleton import j0 as template_j0
@@ -68,5 +68,7 @@ def test_the_commands_write_keypoints_and_a_v2_replay_buffer(tmp_path, mano_epis
     action, action_mask = store.actions()
     np.testing.assert_array_equal(replay["data/action"][:], action)
     np.testing.assert_array_equal(replay["data/action_mask"][:], action_mask)
-    assert list(replay["meta/episode_instruction"][:]) == store.instructions == ["pick up the red ball", "öffne die Dose"]
+    assert (
+        list(replay["meta/episode_instruction"][:]) == store.instructions == ["pick up the red ball", "öffne die Dose"]
+    )
     assert replay.attrs["jaas_store"]["embodiment"] == "mano"

@@ -8,10 +8,10 @@ import types
 from pathlib import Path
 
 import numpy as np
+import pytest
 import scipy.sparse
 from hypothesis import given, settings
 from hypothesis import strategies as st
-import pytest
 from hypothesis.extra.numpy import arrays
 from scipy.spatial.transform import Rotation
 

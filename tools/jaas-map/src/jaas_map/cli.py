@@ -39,7 +39,9 @@ class PoseSpace(StrEnum):
 @app.command("convert")
 def convert_command(
     inputs: Annotated[list[str] | None, typer.Argument(help="files, directories or globs; stdin when omitted")] = None,
-    source: Annotated[str, typer.Option("--from", help="mano | vitra | dexh13 | gripper | hand:FILE.yaml | lerobot")] = ...,
+    source: Annotated[
+        str, typer.Option("--from", help="mano | vitra | dexh13 | gripper | hand:FILE.yaml | lerobot")
+    ] = ...,
     out: Annotated[str | None, typer.Option(help="store path or URL (default: <stem>.jaas.zarr beside input)")] = None,
     domain: Annotated[str | None, typer.Option(help="domain label, e.g. human_glove, human_video, dexh13")] = None,
     task: Annotated[str | None, typer.Option(help="task name (overrides the files' own)")] = None,

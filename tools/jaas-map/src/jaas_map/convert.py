@@ -10,10 +10,10 @@ from pathlib import Path
 
 import numpy as np
 
-from advdex_common.jaas import hand_slice
 from advdex_common.cli import note, progress
 from advdex_common.embodiments import MappedHand, get_embodiment
 from advdex_common.errors import InputError
+from advdex_common.jaas import hand_slice
 from advdex_common.store import Episode, StoreWriter
 from jaas_map import __version__
 from jaas_map.readers.lerobot import is_lerobot_dir, read_lerobot

@@ -54,9 +54,9 @@ def export_diffusion_policy(store: JaasStore, out: str, overwrite: bool = False)
 
 
 def _write_data(root: zarr.Group, store: JaasStore) -> None:
-    action, action_mask = store.actions()
+    actions = dict(zip(("action", "action_mask"), store.actions(), strict=True))
     for name, source in DATA_ARRAYS.items():
-        array = {"action": action, "action_mask": action_mask}[name] if source is None else getattr(store.arrays, source)
+        array = actions[name] if source is None else getattr(store.arrays, source)
         if array is None:
             continue
         image = name == "image"

@@ -148,4 +148,3 @@ def subject_wrist_joint(directory: str, side: str, betas: np.ndarray) -> np.ndar
     if side in models:
         return models[side].wrist_joint(betas)
     return models["right"].wrist_joint(betas) @ MIRROR
-
