@@ -74,6 +74,24 @@ def test_scale_converts_millimetres(tmp_path, mano):
     np.testing.assert_allclose(open_store(str(tmp_path / "mm.zarr")).load("jaas"), metres, atol=1e-5)
 
 
+def test_scale_converts_a_wrist_joint_the_file_gives_but_not_the_template_s(tmp_path, mano):
+    from advdex_common.skeleton import j0 as template_j0
+    from advdex_common.store import open_store
+
+    given = template_j0("right") + 0.004  # a subject's J0, not the template's
+    np.savez(tmp_path / "m.npz", **mano | {"j0": given})
+    np.savez(tmp_path / "mm.npz", **mano | {"transl": mano["transl"] * 1000, "j0": given * 1000})
+    np.savez(tmp_path / "mm-template.npz", **mano | {"transl": mano["transl"] * 1000})
+    np.savez(tmp_path / "m-template.npz", **mano)
+    for name in ("m", "mm", "mm-template", "m-template"):
+        scale = ["--scale", "0.001"] if name.startswith("mm") else []
+        result = invoke(main, "--from", "mano", tmp_path / f"{name}.npz", "--out", tmp_path / f"{name}.zarr", *scale)
+        assert result.code == 0, result.stderr
+    load = lambda name: open_store(str(tmp_path / f"{name}.zarr")).load("jaas")  # noqa: E731
+    np.testing.assert_allclose(load("mm"), load("m"), atol=1e-5)
+    np.testing.assert_allclose(load("mm-template"), load("m-template"), atol=1e-5)
+
+
 def test_object_points_in_millimetres(tmp_path, mano):
     np.savez(tmp_path / "x.npz", **mano | {"object_points": np.full((4, 3), 3000.0)})
     result = convert(tmp_path, tmp_path / "x.npz")

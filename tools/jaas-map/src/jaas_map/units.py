@@ -10,7 +10,6 @@ import numpy as np
 from advdex_common import jaas
 from advdex_common.embodiments import Mano
 from advdex_common.errors import InputError
-from advdex_common.skeleton import j0 as template_j0
 from advdex_common.units import MAX_TRANSLATION_M, first_too_far
 from jaas_map.readers.source import SourceEpisode
 
@@ -64,9 +63,8 @@ def _scaled(source: SourceEpisode, scale: float) -> SourceEpisode:
     if source.object_points is not None:
         changes["object_points"] = source.object_points * scale
     if isinstance(source.embodiment, Mano):
-        # the template j0 is in metres already; a j0 the file gave (``j0`` or ``joints``) is in the file's units
+        # the template's and the MANO model's J0 are in metres; one the file gave (``j0``, ``joints``) in its units
         changes["embodiment"] = Mano({
-            side: j0 if np.allclose(j0, template_j0(side)) else j0 * scale
-            for side, j0 in source.embodiment.j0.items()
+            side: j0 * scale if side in source.j0_from_file else j0 for side, j0 in source.embodiment.j0.items()
         })  # fmt: skip
     return dataclasses.replace(source, **changes)
