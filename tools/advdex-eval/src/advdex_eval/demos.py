@@ -324,11 +324,12 @@ def check_request(embodiment: str, task: str, labels: str, objects: str, env: st
 def record_demos(*, embodiment: str, task: str, n: int, out: Path, objects: str = "seen", env: str = "default",
                  labels: str = "glove", seed: int = 0, policy: str = "scripted", image_size: int = 96,
                  control_hz: float = 10.0, replan: int = 8, workers: int = 1, max_attempts: int | None = None,
-                 perturb: float = 0.0, keep_failures: bool = False, time_limit_s: float | None = None, trial_timeout: float = 600.0,
-                 overwrite: bool = False, quiet: bool = False) -> DemoOutcome:  # fmt: skip
+                 perturb: float = 0.0, keep_failures: bool = False, time_limit_s: float | None = None,
+                 trial_timeout: float = 600.0, overwrite: bool = False,
+                 quiet: bool = False) -> DemoOutcome:  # fmt: skip
     """Run the episodes and write the demonstrations into ``out`` (docs/advdex-eval.md, "Demonstrations")."""
-    from advdex_eval.runner.plan import Trial
     from advdex_eval.runner.perturb import Perturbation
+    from advdex_eval.runner.plan import Trial
     from advdex_eval.runner.registry import PolicyContext, resolve_policy
     from advdex_eval.runner.run import _terminate_as_interrupt
     from advdex_eval.runner.workers import WorkerConfig, run_pool, worker_threads
@@ -493,8 +494,12 @@ def demos_command(
     replan: Annotated[int, typer.Option(min=1, help="chunk steps executed before the policy replans")] = 8,
     workers: Annotated[int, typer.Option(min=0, help="worker processes (0: in this process, for debugging)")] = 1,
     max_attempts: Annotated[int | None, typer.Option(help="episodes to try at most [3 N]")] = None,
-    perturb: Annotated[float, typer.Option(min=0, help="execute the commands with a drifting offset of this scale "
-                                              "and record the clean ones (DART; 0: clean)")] = 0.0,
+    perturb: Annotated[
+        float,
+        typer.Option(
+            min=0, help="execute with a drifting offset of this scale, record the clean commands (DART; 0: clean)"
+        ),
+    ] = 0.0,
     keep_failures: Annotated[bool, typer.Option(help="also write failed episodes, under failures/")] = False,
     trial_timeout: Annotated[
         float, typer.Option(min=1, help="seconds before an episode's worker counts as hung")
