@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
 
 import numpy as np
 import pytest
@@ -198,6 +199,9 @@ def test_save_is_atomic(trained, tmp_path):
 
     with pytest.raises(RuntimeError, match="killed"):
         save_checkpoint(tmp_path / "other", model, ema_state=None, extra_config={}, training_state=fail)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ckpt"]
+    shutil.copytree(path, tmp_path / ".ckpt.old-123-abcd")  # a save killed between its two renames left this
+    save_checkpoint(path, model, ema_state=None, extra_config={"run": 3})
     assert sorted(p.name for p in tmp_path.iterdir()) == ["ckpt"]
 
 

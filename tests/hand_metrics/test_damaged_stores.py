@@ -46,10 +46,10 @@ def test_undecodable_chunk(store_url, damage):
 
 def test_nan_ground_truth(tmp_path):
     gt = store_arrays()["gt"]
-    gt[4, 1, 0] = np.nan  # the right wrist's x: its keypoints are valid
+    gt[4, 1, 0] = np.nan  # the right wrist's x, in a valid frame: all 21 keypoints of that hand hang off it
     url = write_predictions(tmp_path / "p.zarr", **store_arrays(gt=gt))
     result = metrics(url)
-    assert result.one_line_error and f"{url}: gt has 1 non-finite valid keypoint" in result.stderr
+    assert result.one_line_error and f"{url}: gt has 21 non-finite valid keypoint(s)" in result.stderr
 
 
 def test_strings_for_predictions(tmp_path):

@@ -167,13 +167,13 @@ def _tensors(model: AdvDexPolicy, ema_state: dict[str, torch.Tensor]) -> dict[st
 
 
 def _publish(build: Path, target: Path) -> None:
-    if not target.exists():
-        build.rename(target)
-        return
-    old = target.parent / f".{target.name}.old-{os.getpid()}-{secrets.token_hex(4)}"
-    target.rename(old)
+    """Put the complete ``build`` in place of ``target``; the copy it replaces (and any an earlier save killed
+    between its two renames left beside it) is removed, so a finished save leaves only ``target``."""
+    if target.exists():
+        target.rename(target.parent / f".{target.name}.old-{os.getpid()}-{secrets.token_hex(4)}")
     build.rename(target)
-    shutil.rmtree(old)
+    for old in target.parent.glob(f".{target.name}.old-*"):
+        shutil.rmtree(old, ignore_errors=True)
 
 
 def _digest(path: Path) -> dict:
