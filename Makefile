@@ -3,7 +3,7 @@ SHELL := bash
 UV := $(shell command -v uv 2>/dev/null || { python3 -m pip install --quiet uv >&2 && command -v uv || echo python3 -m uv; })
 RUN := $(UV) run --frozen
 
-.PHONY: sync demo test fuzz bench lint format
+.PHONY: sync demo test fuzz long bench lint format
 
 # --compile-bytecode: every tool starts without compiling its imports (torch's alone take seconds), also where
 # Python may not write .pyc files (PYTHONDONTWRITEBYTECODE, read-only installs).
@@ -19,6 +19,10 @@ test: sync
 # the long fuzz run of corrupted stores, npz files and checkpoints (tests/test_fuzz_inputs.py); FUZZ_EXAMPLES=N
 fuzz: sync
 	$(RUN) pytest -m fuzz tests/test_fuzz_inputs.py
+
+# the full matrices behind quick tests: every long-running command interrupted by SIGINT and by SIGTERM
+long: sync
+	$(RUN) pytest -m long tests/test_interrupts.py
 
 bench: sync
 	$(RUN) python bench/run_all.py

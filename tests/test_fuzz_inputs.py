@@ -8,16 +8,16 @@ many more."""
 from __future__ import annotations
 
 import json
-import os
 import shutil
 from pathlib import Path
 
 import numpy as np
 import pytest
 import zarr
-from hypothesis import HealthCheck, Phase, assume, given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from tests.common.test_store_integrity import small_store
+from tests.fuzz_contract import EXAMPLES, QUICK, SETTINGS, check
 from tests.hand_metrics.conftest import store_arrays
 from tests.in_process import invoke
 
@@ -26,24 +26,41 @@ from hand_metrics.cli import main as hand_metrics
 from jaas_map.cli import main as jaas_map
 from jaas_map.examples import example_episode
 
-QUICK = 8
-EXAMPLES = int(os.environ.get("FUZZ_EXAMPLES", 300))
 CORRUPTIONS = ("flip", "truncate", "delete", "nan", "dtype")
+# a dtype swap keeps the values (float64: read as before) or makes them unreadable as numbers (strings)
+SWAPPED_DTYPES = (np.float64, np.str_)
 
 
 def _files(root: Path) -> list[Path]:
     return sorted(p for p in root.rglob("*") if p.is_file() and p.name != "zarr.json")
 
 
+def corrupt_npz(path: Path, how: str, pick: int, byte: int) -> None:
+    """Damage an .npz file: its bytes for flip / truncate / delete (truncated to nothing or to a prefix), its
+    float arrays rewritten for nan (one value) and dtype (one array, SWAPPED_DTYPES)."""
+    if how in ("nan", "dtype"):
+        arrays = dict(np.load(path, allow_pickle=False))
+        floats = sorted(k for k, v in arrays.items() if v.dtype.kind == "f" and v.size)
+        name = floats[pick % len(floats)]
+        if how == "nan":
+            arrays[name] = arrays[name].copy()
+            arrays[name].reshape(-1)[byte % arrays[name].size] = np.nan
+        else:
+            arrays[name] = arrays[name].astype(SWAPPED_DTYPES[byte % len(SWAPPED_DTYPES)])
+        np.savez(path, **arrays)
+        return
+    data = bytearray(path.read_bytes())
+    if how == "flip":
+        data[byte % len(data)] ^= 0xFF
+    else:
+        data = data[: byte % len(data)] if how == "truncate" else b""
+    path.write_bytes(bytes(data))
+
+
 def corrupt(root: Path, how: str, pick: int, byte: int) -> None:
     """Damage the store or file at ``root``: chunk files for flip / truncate / delete, arrays for nan / dtype."""
     if root.is_file():
-        data = bytearray(root.read_bytes())
-        if how in ("flip", "nan", "dtype"):
-            data[byte % len(data)] ^= 0xFF
-        elif how in ("truncate", "delete"):
-            data = data[: byte % len(data)]
-        root.write_bytes(bytes(data))
+        corrupt_npz(root, how, pick, byte)
         return
     if how in ("flip", "truncate", "delete"):
         chunk = _files(root)[pick % len(_files(root))]
@@ -68,16 +85,6 @@ def corrupt(root: Path, how: str, pick: int, byte: int) -> None:
         attrs = dict(group[name].attrs)
         del group[name]
         group.create_array(name, data=values.astype(np.float64), attributes=attrs)
-
-
-def check(result, intact_stdout: str) -> None:
-    assert "Traceback" not in result.stderr, result.stderr
-    if result.code == 3:  # hand-metrics' documented exit for NaN predictions (a diverged model), one line
-        assert result.stderr.splitlines()[-1].startswith("error: ") and "contain NaN" in result.stderr
-    elif result.code == 0:
-        assert result.stdout == intact_stdout, "exit 0 with a changed result"
-    else:
-        assert result.one_line_error, (result.code, result.stderr)
 
 
 @pytest.fixture(scope="module")
@@ -129,23 +136,14 @@ def fuzz(pristine, tmp_path_factory, kind, how, pick, byte):
 
 CASE = dict(kind=st.sampled_from(("store", "predictions", "npz")), how=st.sampled_from(CORRUPTIONS),
             pick=st.integers(0, 1000), byte=st.integers(0, 1 << 20))  # fmt: skip
-COMMON = dict(
-    deadline=None,
-    derandomize=True,
-    suppress_health_check=list(HealthCheck),
-    database=None,
-    phases=(Phase.explicit, Phase.generate),
-)  # no shrinking: a case is a few tool runs
-
-
-@settings(max_examples=QUICK, **COMMON)
+@settings(max_examples=QUICK, **SETTINGS)
 @given(**CASE)
 def test_fuzz_quick(pristine, tmp_path_factory, kind, how, pick, byte):
     fuzz(pristine, tmp_path_factory, kind, how, pick, byte)
 
 
 @pytest.mark.fuzz
-@settings(max_examples=EXAMPLES, **COMMON)
+@settings(max_examples=EXAMPLES, **SETTINGS)
 @given(**CASE)
 def test_fuzz_long(pristine, tmp_path_factory, kind, how, pick, byte):
     fuzz(pristine, tmp_path_factory, kind, how, pick, byte)

@@ -142,6 +142,7 @@ def worker_main(conn, config: WorkerConfig) -> None:
     """A worker's loop: build the policy, then run the trials it is sent until None or the pipe closes."""
     for signum in PARENT_SIGNALS:
         signal.signal(signum, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, PARENT_SIGNALS)  # blocked since the spawn (_signals_blocked)
     die_with_parent()
     try:
         policy = build_policy(config.policy, config.context)
@@ -185,26 +186,26 @@ def _exit_reason(code: int | None) -> str:
 
 
 @contextlib.contextmanager
-def _signals_ignored():
-    """Start a child with the parent's signals ignored: an ignored signal stays ignored across exec, so a Ctrl-C
-    while the worker imports cannot kill it with a traceback (worker_main then ignores them for good)."""
+def _signals_blocked():
+    """Start a child with the parent's signals blocked: the mask survives fork and exec, so a Ctrl-C while the
+    worker imports cannot kill it with a traceback (worker_main ignores them, then unblocks). Blocked rather
+    than ignored in the parent too: a signal that arrives during the spawn stays pending and interrupts the
+    parent when the mask is restored, where an ignored one would be lost and the run go on to the end."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = {signum: signal.signal(signum, signal.SIG_IGN) for signum in PARENT_SIGNALS}
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, PARENT_SIGNALS)
     try:
         yield
     finally:
-        for signum, handler in previous.items():
-            signal.signal(signum, handler)
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
 class _Worker:
     def __init__(self, context, config: WorkerConfig):
         self.conn, child = context.Pipe()
         self.process = context.Process(target=worker_main, args=(child, config), daemon=True)
-        with _signals_ignored():
-            self.process.start()
+        self.process.start()
         child.close()
         self.ready, self.trial, self.since = False, None, time.monotonic()
 
@@ -213,8 +214,9 @@ class _Worker:
         self.trial, self.since = trial, time.monotonic()
 
     def stop(self) -> None:
-        """Ask an idle worker to finish; kill a busy one (hung, or its trial abandoned)."""
-        if self.trial is None and self.process.is_alive():
+        """Ask an idle worker to finish; kill a busy one (hung, or its trial abandoned) and one still starting
+        (importing torch can take seconds that an interrupted run should not wait for)."""
+        if self.ready and self.trial is None and self.process.is_alive():
             try:
                 self.conn.send(None)
             except OSError:
@@ -224,6 +226,14 @@ class _Worker:
             self.process.kill()
         self.process.join()
         self.conn.close()
+
+
+def _start_into(pool: list[_Worker], k: int, context, config: WorkerConfig) -> None:
+    """Start a worker as ``pool[k]`` (or append it, k = len(pool)) with the signals blocked: one that arrives
+    meanwhile interrupts only once the worker is in the pool, whose cleanup then stops it."""
+    with _signals_blocked():
+        worker = _Worker(context, config)
+        pool[k:k + 1] = [worker]
 
 
 def run_pool(trials: list[Trial], config: WorkerConfig, workers: int, timeout_s: float) -> Iterator[dict]:
@@ -236,8 +246,10 @@ def run_pool(trials: list[Trial], config: WorkerConfig, workers: int, timeout_s:
     os.environ.setdefault("MUJOCO_GL", "egl")
     context = mp.get_context("spawn")
     pending = deque(trials)
-    pool = [_Worker(context, config) for _ in range(min(workers, len(trials)))]
+    pool: list[_Worker] = []
     try:
+        for _ in range(min(workers, len(trials))):  # in the try: an interrupt while starting stops those started
+            _start_into(pool, len(pool), context, config)
         while pending or any(w.trial is not None for w in pool):
             for w in pool:
                 if w.ready and w.trial is None and pending:
@@ -252,7 +264,7 @@ def run_pool(trials: list[Trial], config: WorkerConfig, workers: int, timeout_s:
                     yield record
                 if replace:
                     w.stop()
-                    pool[k] = _Worker(context, config)
+                    _start_into(pool, k, context, config)
     finally:
         for w in pool:
             w.stop()
