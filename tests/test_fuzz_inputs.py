@@ -136,6 +136,8 @@ def fuzz(pristine, tmp_path_factory, kind, how, pick, byte):
 
 CASE = dict(kind=st.sampled_from(("store", "predictions", "npz")), how=st.sampled_from(CORRUPTIONS),
             pick=st.integers(0, 1000), byte=st.integers(0, 1 << 20))  # fmt: skip
+
+
 @settings(max_examples=QUICK, **SETTINGS)
 @given(**CASE)
 def test_fuzz_quick(pristine, tmp_path_factory, kind, how, pick, byte):

@@ -113,8 +113,8 @@ def check_checkpoint_complete(out: Path) -> None:
 def replay_store(path: Path) -> str:
     """Two dexh13 episodes recorded as starting from simulated states of grasp_single (what replay needs)."""
     source = open_store(make_store(path.with_name("source.zarr"), "dexh13", episodes=2))
-    episodes = [dataclasses.replace(source.episode(e), task="grasp_single",
-                                    origin=str(SimOrigin("grasp_single", "default", e, e))) for e in range(2)]  # fmt: skip
+    origins = [str(SimOrigin("grasp_single", "default", region=e, seed=e)) for e in range(2)]
+    episodes = [dataclasses.replace(source.episode(e), task="grasp_single", origin=o) for e, o in enumerate(origins)]
     return write_store(str(path), episodes, embodiment="dexh13", fps=10.0)
 
 

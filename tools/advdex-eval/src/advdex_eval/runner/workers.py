@@ -233,7 +233,7 @@ def _start_into(pool: list[_Worker], k: int, context, config: WorkerConfig) -> N
     meanwhile interrupts only once the worker is in the pool, whose cleanup then stops it."""
     with _signals_blocked():
         worker = _Worker(context, config)
-        pool[k:k + 1] = [worker]
+        pool[k : k + 1] = [worker]
 
 
 def run_pool(trials: list[Trial], config: WorkerConfig, workers: int, timeout_s: float) -> Iterator[dict]:
