@@ -102,10 +102,7 @@ def load_checkpoint(directory: str | os.PathLike, *, use_ema: bool = True, map_l
         raise InputError(f"{root}: config.json has jaas_version {got!r}, expected {JAAS_VERSION}")
     if not isinstance(config.get("policy"), dict):
         raise InputError(f"{root}: config.json has no policy section")
-    policy_config = PolicyConfig.from_dict(config["policy"])
-    model = AdvDexPolicy(
-        policy_config, _read_json(root, "stats.json"), _read_json(root, "domains.json"), pretrained=False
-    )
+    model = _model(root, config["policy"], _read_json(root, "stats.json"), _read_json(root, "domains.json"))
     device = torch.device(map_location)
     tensors = load_safetensors(root / "model.safetensors", device=str(device))
     state = {k: v for k, v in tensors.items() if not k.startswith(EMA_PREFIX)}
@@ -118,6 +115,19 @@ def load_checkpoint(directory: str | os.PathLike, *, use_ema: bool = True, map_l
             f"{root}: model.safetensors does not fit config.json: missing {missing[:3]}, unexpected {unexpected[:3]}"
         )
     return model.to(device).eval()
+
+
+def _model(root: Path, policy: dict, stats, domains) -> AdvDexPolicy:
+    """The untrained model that config.json, stats.json and domains.json describe. Their checks' messages get
+    the checkpoint's path; a value of a wrong type that no check foresaw (a string for a number, a list for a
+    name) fails inside the model's constructor, and is the same bad input."""
+    try:
+        return AdvDexPolicy(PolicyConfig.from_dict(policy), stats, domains, pretrained=False)
+    except InputError as err:
+        raise InputError(f"{root}: config.json / stats.json / domains.json: {err}") from None
+    except (TypeError, ValueError, KeyError, IndexError, AttributeError) as err:
+        raise InputError(f"{root}: config.json, stats.json or domains.json holds a value of the wrong type or size "
+                         f"({type(err).__name__}: {' '.join(str(err).split())[:160]})") from None  # fmt: skip
 
 
 def check_shapes(where: str, saved: dict[str, torch.Tensor], expected: dict[str, torch.Tensor], whose: str) -> None:
