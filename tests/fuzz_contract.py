@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import os
 
-from hypothesis import HealthCheck, Phase
+import pytest
+from hypothesis import HealthCheck, Phase, given, settings
 
 QUICK = 8
 EXAMPLES = int(os.environ.get("FUZZ_EXAMPLES", 300))
@@ -29,3 +30,10 @@ def check(result, intact_stdout: str, names: str | None = None) -> None:
     else:
         assert result.one_line_error, (result.code, result.stderr)
         assert names is None or names in result.stderr, f"the error does not name {names}: {result.stderr}"
+
+
+def quick_and_long(body, **strategies):
+    """The two tests of a fuzz case ``body``: QUICK examples (make test) and EXAMPLES marked fuzz (make fuzz)."""
+    quick = settings(max_examples=QUICK, **SETTINGS)(given(**strategies)(body))
+    long = pytest.mark.fuzz(settings(max_examples=EXAMPLES, **SETTINGS)(given(**strategies)(body)))
+    return quick, long

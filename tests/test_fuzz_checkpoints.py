@@ -17,12 +17,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
 from hypothesis import strategies as st
 from safetensors.numpy import load_file, save_file
 from tests.advdex_train.conftest import make_store, tiny_args
 from tests.advdex_train.test_bad_checkpoints import rehash
-from tests.fuzz_contract import EXAMPLES, QUICK, SETTINGS, check
+from tests.fuzz_contract import check, quick_and_long
 from tests.in_process import invoke
 
 from advdex_eval.cli import main as advdex_eval
@@ -164,14 +163,4 @@ CASE = dict(case=st.sampled_from(CASES), rehashed=st.booleans(), pick=st.integer
             byte=st.integers(0, 1 << 20))  # fmt: skip
 
 
-@settings(max_examples=QUICK, **SETTINGS)
-@given(**CASE)
-def test_fuzz_checkpoints_quick(pristine, tmp_path_factory, case, rehashed, pick, byte):
-    fuzz(pristine, tmp_path_factory, case, rehashed, pick, byte)
-
-
-@pytest.mark.fuzz
-@settings(max_examples=EXAMPLES, **SETTINGS)
-@given(**CASE)
-def test_fuzz_checkpoints_long(pristine, tmp_path_factory, case, rehashed, pick, byte):
-    fuzz(pristine, tmp_path_factory, case, rehashed, pick, byte)
+test_fuzz_checkpoints_quick, test_fuzz_checkpoints_long = quick_and_long(fuzz, **CASE)

@@ -14,10 +14,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 import zarr
-from hypothesis import assume, given, settings
+from hypothesis import assume
 from hypothesis import strategies as st
 from tests.common.test_store_integrity import small_store
-from tests.fuzz_contract import EXAMPLES, QUICK, SETTINGS, check
+from tests.fuzz_contract import check, quick_and_long
 from tests.hand_metrics.conftest import store_arrays
 from tests.in_process import invoke
 
@@ -138,14 +138,4 @@ CASE = dict(kind=st.sampled_from(("store", "predictions", "npz")), how=st.sample
             pick=st.integers(0, 1000), byte=st.integers(0, 1 << 20))  # fmt: skip
 
 
-@settings(max_examples=QUICK, **SETTINGS)
-@given(**CASE)
-def test_fuzz_quick(pristine, tmp_path_factory, kind, how, pick, byte):
-    fuzz(pristine, tmp_path_factory, kind, how, pick, byte)
-
-
-@pytest.mark.fuzz
-@settings(max_examples=EXAMPLES, **SETTINGS)
-@given(**CASE)
-def test_fuzz_long(pristine, tmp_path_factory, kind, how, pick, byte):
-    fuzz(pristine, tmp_path_factory, kind, how, pick, byte)
+test_fuzz_quick, test_fuzz_long = quick_and_long(fuzz, **CASE)
