@@ -87,3 +87,19 @@ def test_optimizer_state_of_other_shapes(monkeypatch, capsys, ckpt):
     code, _, err = run_main(monkeypatch, capsys, "--resume", ckpt, "--steps", "3", "--quiet")
     line = one_line(err)
     assert code == 2 and f"optimizer.safetensors: tensor {key} has shape ({tensors[key].numel()},)" in line
+
+
+@pytest.mark.parametrize("field, value", [("params", float("nan")), ("lr", float("nan")), ("params", 10_000)])
+def test_param_groups_that_are_not_this_optimiser_s(monkeypatch, capsys, ckpt, field, value):
+    path = ckpt / "training_state" / "state.json"
+    state = json.loads(path.read_text())
+    group = state["param_groups"][-1]
+    if field == "params":
+        group["params"][-1] = value  # a moment that would silently not be loaded
+    else:
+        group[field] = value
+    path.write_text(json.dumps(state))
+    rehash(ckpt)
+    code, _, err = run_main(monkeypatch, capsys, "--resume", ckpt, "--steps", "3", "--quiet")
+    line = one_line(err)
+    assert code == 2 and f"{ckpt}: training_state/state.json: param_groups[" in line, line

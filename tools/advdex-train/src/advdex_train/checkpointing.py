@@ -10,6 +10,7 @@ the checkpoint; every checkpoint holds a copy up to its step, and the side file 
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -101,9 +102,8 @@ def read_state(directory: str) -> Resumed:
 
 def restore_optimizer(resumed: Resumed, optimizer: torch.optim.Optimizer, scheduler) -> int:
     """Load the optimiser and scheduler states saved by ``write``; returns the step to continue from."""
+    _check_state(resumed.directory, resumed.state, optimizer, scheduler)
     groups = resumed.state["param_groups"]
-    if [len(g["params"]) for g in groups] != [len(g["params"]) for g in optimizer.param_groups]:
-        raise InputError(f"{resumed.directory}: the optimiser state does not fit this model's parameter groups")
     params = [p for group in optimizer.param_groups for p in group["params"]]
     per_param: dict[int, dict] = {}
     for key, tensor in resumed.optimizer.items():
@@ -120,6 +120,48 @@ def restore_optimizer(resumed: Resumed, optimizer: torch.optim.Optimizer, schedu
     optimizer.load_state_dict({"state": state, "param_groups": [{**g, "betas": tuple(g["betas"])} for g in groups]})
     scheduler.load_state_dict(resumed.state["scheduler"])
     return int(resumed.state["step"])
+
+
+def _check_state(directory: Path, state: dict, optimizer: torch.optim.Optimizer, scheduler) -> None:
+    """InputError unless state.json fits this run: its step a count, its param groups this optimiser's (the same
+    parameter indices in order: other indices would leave some moments unloaded without a word) and its groups
+    and scheduler state shaped like this run's own, every number finite."""
+    where = f"{directory}: training_state/state.json"
+    step = state["step"]
+    if not isinstance(step, int) or isinstance(step, bool) or step < 0:
+        raise InputError(f"{where}: step is {step!r}; expected a count of optimisation steps")
+    groups, own = state["param_groups"], optimizer.state_dict()["param_groups"]
+    _check_like(where, "param_groups", groups, own)
+    for k, (group, mine) in enumerate(zip(groups, own, strict=True)):
+        if group["params"] != mine["params"]:
+            raise InputError(f"{where}: param_groups[{k}] does not fit this model's parameter group {k}")
+    _check_like(where, "scheduler", state["scheduler"], scheduler.state_dict())
+
+
+def _check_like(where: str, name: str, saved, own) -> None:
+    """``saved`` has the structure of ``own`` (the same keys, lengths and kinds), with finite numbers where
+    ``own`` has numbers; leaves of other kinds (None, strings) are not checked."""
+    if isinstance(own, dict):
+        if not isinstance(saved, dict) or set(saved) != set(own):
+            raise InputError(f"{where}: {name} does not have this run's keys")
+        for key, value in own.items():
+            _check_like(where, f"{name}.{key}", saved[key], value)
+    elif isinstance(own, list | tuple):
+        if not isinstance(saved, list | tuple) or len(saved) != len(own):
+            raise InputError(f"{where}: {name} has {_count(saved)}; expected {len(own)} entries")
+        for k, (value, mine) in enumerate(zip(saved, own, strict=True)):
+            _check_like(where, f"{name}[{k}]", value, mine)
+    elif isinstance(own, bool):
+        if not isinstance(saved, bool):
+            raise InputError(f"{where}: {name} is {saved!r}; expected true or false")
+    elif isinstance(own, int | float) and not (
+        isinstance(saved, int | float) and not isinstance(saved, bool) and math.isfinite(saved)
+    ):
+        raise InputError(f"{where}: {name} is {saved!r}; expected a finite number")
+
+
+def _count(value) -> str:
+    return f"{len(value)} entries" if isinstance(value, list | tuple) else f"a {type(value).__name__}"
 
 
 def _optimizer_tensors(optimizer: torch.optim.Optimizer) -> tuple[dict[str, torch.Tensor], list[dict]]:
