@@ -130,9 +130,9 @@ COMMANDS: dict[str, tuple[Callable[[Path], list[str]], int, Callable[[Path], Non
     "train": (lambda d: ["advdex-train", make_store(d / "gripper.zarr", "gripper"), "--steps", "100000", "--batch", "8",
                          "--out", "out", *TINY_SETS, *FAST, "--workers", "1"], 1, check_checkpoint_complete),
 }  # fmt: skip
-# make test: the three loops (trials and replay share the runner; demos and train have their own), both signals;
-# `make long` (-m long): every command with both signals. Each case costs a tool's start.
-QUICK = {("trials", "INT"), ("demos", "TERM"), ("train", "TERM")}
+# make test: every command once, each signal twice (trials and replay share the runner; demos and train have
+# their own loops); `make long` (-m long): every command with both signals. Each case costs a tool's start.
+QUICK = {("trials", "INT"), ("replay", "TERM"), ("demos", "TERM"), ("train", "INT")}
 CASES = [pytest.param(name, signal_name, marks=() if (name, signal_name) in QUICK else pytest.mark.long)
          for name in COMMANDS for signal_name in ("INT", "TERM")]  # fmt: skip
 
