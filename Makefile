@@ -16,9 +16,9 @@ demo: sync
 test: sync
 	$(RUN) pytest
 
-# the long fuzz run of corrupted stores, npz files and checkpoints (tests/test_fuzz_inputs.py); FUZZ_EXAMPLES=N
+# the long fuzz run of corrupted stores, npz files and checkpoints; FUZZ_EXAMPLES=N cases each (default 300)
 fuzz: sync
-	$(RUN) pytest -m fuzz tests/test_fuzz_inputs.py
+	$(RUN) pytest -m fuzz tests/test_fuzz_inputs.py tests/test_fuzz_checkpoints.py
 
 # the full matrices behind quick tests: every long-running command interrupted by SIGINT and by SIGTERM
 long: sync
