@@ -32,6 +32,11 @@ class Frame(StrEnum):
     camera = "camera"
 
 
+class ActionSource(StrEnum):
+    next_state = "next_state"
+    action = "action"
+
+
 class PoseSpace(StrEnum):
     flat = "flat"
     mean = "mean"
@@ -61,15 +66,34 @@ def convert_command(
     scale: Annotated[
         float, typer.Option(help="multiply input lengths (positions, object points) by this: 0.001 for millimetres")
     ] = 1.0,
+    image_size: Annotated[
+        int | None, typer.Option(help="resize images to N x N pixels (bilinear, antialiased)")
+    ] = None,
+    camera: Annotated[
+        str | None, typer.Option(help="LeRobot camera feature for data/image (several: required; none: no images)")
+    ] = None,
+    actions: Annotated[
+        ActionSource, typer.Option(help="LeRobot: the store's actions are the next states or the action column")
+    ] = ActionSource.next_state,
+    urdf: Annotated[str | None, typer.Option(help="LeRobot arm of joint angles: its URDF (with --ee-link)")] = None,
+    ee_link: Annotated[str | None, typer.Option(help="the URDF link whose pose is the wrist (with --urdf)")] = None,
 ) -> None:
     """Convert trajectories into one JAAS store and print its path."""
     if fps is not None and not fps > 0:
         raise InputError(f"--fps must be positive, got {fps}")
     if not (np.isfinite(scale) and scale > 0):
         raise InputError(f"--scale must be a positive number, got {scale}")
+    if image_size is not None and image_size < 1:
+        raise InputError(f"--image-size must be a positive number of pixels, got {image_size}")
+    lerobot_only = {"--mapping": mapping, "--camera": camera, "--urdf": urdf, "--ee-link": ee_link,
+                    "--actions action": actions == ActionSource.action or None}  # fmt: skip
+    misplaced = [name for name, value in lerobot_only.items() if value is not None]
+    if source != "lerobot" and misplaced:
+        raise InputError(f"{', '.join(misplaced)}: only with --from lerobot")
     options = ConvertOptions(source=source, domain=domain, task=task, instruction=instruction, fps=fps,
                              frame=frame.value, mapping=mapping, mano_pose=mano_pose.value, mano_model=mano_model,
-                             overwrite=overwrite, quiet=quiet, scale=scale)  # fmt: skip
+                             overwrite=overwrite, quiet=quiet, scale=scale, image_size=image_size, camera=camera,
+                             actions=actions.value, urdf=urdf, ee_link=ee_link)  # fmt: skip
     emit(convert(paths_from_args_or_stdin(inputs), out, options))
 
 

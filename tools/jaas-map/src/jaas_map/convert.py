@@ -16,7 +16,9 @@ from advdex_common.errors import InputError
 from advdex_common.jaas import hand_slice
 from advdex_common.store import Episode, StoreWriter
 from jaas_map import __version__
-from jaas_map.readers.lerobot import is_lerobot_dir, read_lerobot
+from jaas_map.images import resize_images
+from jaas_map.readers.lerobot import LeRobotOptions, read_lerobot
+from jaas_map.readers.lerobot_dataset import is_lerobot_dir
 from jaas_map.readers.mano import read_mano
 from jaas_map.readers.native import read_native
 from jaas_map.readers.source import SourceEpisode
@@ -41,6 +43,11 @@ class ConvertOptions:
     overwrite: bool = False
     quiet: bool = False
     scale: float = 1.0  # lengths of the inputs -> metres (0.001 for millimetres)
+    image_size: int | None = None  # resize every image to N x N
+    camera: str | None = None  # LeRobot: the camera feature that becomes data/image ("none": no images)
+    actions: str = "next_state"  # LeRobot: next_state | action (the data set's action column)
+    urdf: str | None = None  # LeRobot arm recorded as joint angles: its URDF ...
+    ee_link: str | None = None  # ... and the link whose pose is the wrist
 
 
 def expand_inputs(inputs: list[str], source: str) -> list[str]:
@@ -88,7 +95,9 @@ def _read_native_units(paths: list[str], options: ConvertOptions):
         for path in paths:
             if not is_lerobot_dir(Path(path)):
                 raise InputError(f"{path}: not a LeRobot data set directory (no meta/info.json)")
-            yield from read_lerobot(path, options.mapping)
+            yield from read_lerobot(path, LeRobotOptions(mapping=options.mapping, camera=options.camera,
+                                                         actions=options.actions, urdf=options.urdf,
+                                                         ee_link=options.ee_link))  # fmt: skip
         return
     embodiment = get_embodiment("mano" if options.source == "vitra" else options.source)
     suffix = EPISODE_SUFFIX.get(options.source, ".npz")
@@ -126,7 +135,8 @@ def to_episode(source: SourceEpisode, options: ConvertOptions, n_points: int | N
         domain=options.domain or source.domain or DEFAULT_DOMAIN.get(source.embodiment.name, source.embodiment.name),
         task=task,
         instruction=options.instruction or source.instruction or task.replace("_", " "),
-        image=source.image,
+        image=source.image if source.image is None or not options.image_size
+        else resize_images(source.image, options.image_size),
         tactile=source.tactile,
         object_points=points,
         object_pose=source.object_pose,

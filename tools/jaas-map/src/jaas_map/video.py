@@ -1,0 +1,75 @@
+"""MP4 video in and out through the ffmpeg binary that imageio-ffmpeg ships (H.264, AV1 and HEVC decoders).
+
+Frames are located by their presentation timestamps, as LeRobot's own decoders do: ffmpeg seeks to the keyframe
+before the first wanted time, decodes, and reports each frame's pts (``showinfo``, with ``-copyts`` so the times
+are the file's own); each wanted time takes the nearest decoded frame, which must lie within ``tolerance_s``.
+"""
+
+from __future__ import annotations
+
+import re
+import subprocess
+
+import numpy as np
+
+from advdex_common.errors import InputError
+
+LEROBOT_TOLERANCE_S = 1e-4  # LeRobotDataset's default tolerance between a frame's timestamp and the video's
+SHOWINFO = re.compile(r"\bn:\s*\d+\s+pts:\s*-?\d+\s+pts_time:(\S+).*?\bs:(\d+)x(\d+)")
+ENCODER = ("-c:v", "libx264", "-pix_fmt", "yuv444p", "-crf", "12", "-g", "2", "-preset", "medium")
+ENCODER_INFO = {"video.codec": "h264", "video.pix_fmt": "yuv444p", "video.g": 2, "video.crf": 12}
+
+
+def ffmpeg_exe() -> str:
+    import imageio_ffmpeg
+
+    return imageio_ffmpeg.get_ffmpeg_exe()
+
+
+def decode_frames(path: str, times: np.ndarray, tolerance_s: float = LEROBOT_TOLERANCE_S) -> np.ndarray:
+    """The frames of the video at ``path`` shown at ``times`` (seconds, the file's own timeline): (N, H, W, 3) uint8
+    RGB. InputError when the file cannot be decoded or a time has no frame within ``tolerance_s``."""
+    times = np.asarray(times, np.float64)
+    first, last = float(times.min()), float(times.max())
+    window = f"between(t,{first - tolerance_s:.9f},{last + tolerance_s:.9f})"
+    command = [ffmpeg_exe(), "-nostdin", "-hide_banner", "-loglevel", "info", "-threads", "1",
+               "-noaccurate_seek", "-ss", f"{max(0.0, first - 1.0):.9f}", "-copyts", "-i", path,
+               "-vf", f"select='{window}',showinfo", "-fps_mode", "passthrough",
+               "-f", "rawvideo", "-pix_fmt", "rgb24", "-"]  # fmt: skip
+    try:
+        done = subprocess.run(command, capture_output=True, check=False)
+    except OSError as err:
+        raise InputError(f"{path}: cannot run ffmpeg to decode it ({err})") from None
+    log = done.stderr.decode(errors="replace")
+    if done.returncode != 0:
+        last_line = next((line for line in reversed(log.splitlines()) if line.strip()), "no message")
+        raise InputError(f"{path}: ffmpeg cannot decode the video ({last_line.strip()})")
+    shown = SHOWINFO.findall(log)
+    if not shown:
+        raise InputError(f"{path}: the video has no frame between {first:.4f} s and {last:.4f} s")
+    width, height = int(shown[0][1]), int(shown[0][2])
+    pts = np.array([float(t) for t, _, _ in shown])
+    frames = np.frombuffer(done.stdout, np.uint8)
+    if frames.size != len(pts) * height * width * 3:
+        raise InputError(f"{path}: ffmpeg gave {frames.size} bytes for {len(pts)} frames of {width}x{height}")
+    frames = frames.reshape(len(pts), height, width, 3)
+    nearest = np.abs(times[:, None] - pts[None, :]).argmin(axis=1)
+    off = np.abs(pts[nearest] - times)
+    if (off > tolerance_s).any():
+        k = int(off.argmax())
+        raise InputError(
+            f"{path}: no frame at {times[k]:.6f} s (nearest at {pts[nearest[k]]:.6f} s, tolerance {tolerance_s} s)"
+        )
+    return frames[nearest]
+
+
+def encode_frames(path: str, frames: np.ndarray, fps: float) -> None:
+    """Write (N, H, W, 3) uint8 RGB frames as an H.264 MP4 at ``fps``, frame k at k / fps seconds. 4:4:4 chroma and
+    CRF 12 keep the codec error small and any frame size valid; GOP 2 (as LeRobot encodes) keeps seeking cheap."""
+    n, height, width, _ = frames.shape
+    command = [ffmpeg_exe(), "-nostdin", "-hide_banner", "-loglevel", "error", "-y",
+               "-f", "rawvideo", "-pix_fmt", "rgb24", "-s", f"{width}x{height}", "-r", f"{fps}", "-i", "-",
+               *ENCODER, "-threads", "1", "-movflags", "+faststart", path]  # fmt: skip
+    done = subprocess.run(command, input=np.ascontiguousarray(frames, np.uint8).tobytes(), capture_output=True)
+    if done.returncode != 0:
+        raise InputError(f"{path}: ffmpeg could not encode {n} frames ({done.stderr.decode(errors='replace')[-200:]})")
