@@ -18,7 +18,7 @@ from jaas_map.examples import FORMATS, write_examples
 from jaas_map.inspect_store import coverage_table, overview_table, stats_table, summarize
 
 COMMANDS = ("convert", "inspect", "validate", "merge", "example", "keypoints", "export")
-EXPORT_FORMATS = ("diffusion_policy",)
+EXPORT_FORMATS = ("diffusion_policy", "lerobot")
 app = typer.Typer(
     add_completion=False,
     no_args_is_help=True,
@@ -158,16 +158,20 @@ def keypoints_command(
 @app.command("export")
 def export_command(
     store: Annotated[str | None, typer.Argument(help="store path or URL; stdin when omitted")] = None,
-    fmt: Annotated[str, typer.Option("--format", help="diffusion_policy (a Zarr v2 replay buffer)")] = ...,
+    fmt: Annotated[
+        str, typer.Option("--format", help="diffusion_policy (a Zarr v2 replay buffer) | lerobot (a v3.0 data set)")
+    ] = ...,
     out: Annotated[str, typer.Option(help="the exported data set")] = ...,
     overwrite: Annotated[bool, typer.Option(help="replace an existing --out")] = False,
 ) -> None:
     """Write a store in another toolkit's format and print its path."""
     from jaas_map.export.diffusion_policy import export_diffusion_policy
+    from jaas_map.export.lerobot import export_lerobot
 
     if fmt not in EXPORT_FORMATS:
         raise InputError(f"unknown export format {fmt!r}; expected one of {', '.join(EXPORT_FORMATS)}")
-    emit(export_diffusion_policy(open_store(_one_store(store)), out, overwrite=overwrite))
+    exporter = export_lerobot if fmt == "lerobot" else export_diffusion_policy
+    emit(exporter(open_store(_one_store(store)), out, overwrite=overwrite))
 
 
 @app.command("example")

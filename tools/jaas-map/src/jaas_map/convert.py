@@ -124,6 +124,7 @@ def to_episode(source: SourceEpisode, options: ConvertOptions, n_points: int | N
     if source.action is not None:
         action, action_mask = source.embodiment.to_jaas(source.action, source.hands)
         action_mask = np.broadcast_to(action_mask, action.shape).copy()
+    size = options.image_size
     points = source.object_points
     if points is not None and n_points is not None and len(points) != n_points:
         rng = np.random.default_rng(0)
@@ -135,8 +136,7 @@ def to_episode(source: SourceEpisode, options: ConvertOptions, n_points: int | N
         domain=options.domain or source.domain or DEFAULT_DOMAIN.get(source.embodiment.name, source.embodiment.name),
         task=task,
         instruction=options.instruction or source.instruction or task.replace("_", " "),
-        image=source.image if source.image is None or not options.image_size
-        else resize_images(source.image, options.image_size),
+        image=source.image if source.image is None or not options.image_size else resize_images(source.image, size),
         tactile=source.tactile,
         object_points=points,
         object_pose=source.object_pose,

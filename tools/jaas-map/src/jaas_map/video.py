@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import re
 import subprocess
+import tempfile
 
 import numpy as np
 
@@ -63,13 +64,35 @@ def decode_frames(path: str, times: np.ndarray, tolerance_s: float = LEROBOT_TOL
     return frames[nearest]
 
 
-def encode_frames(path: str, frames: np.ndarray, fps: float) -> None:
-    """Write (N, H, W, 3) uint8 RGB frames as an H.264 MP4 at ``fps``, frame k at k / fps seconds. 4:4:4 chroma and
-    CRF 12 keep the codec error small and any frame size valid; GOP 2 (as LeRobot encodes) keeps seeking cheap."""
-    n, height, width, _ = frames.shape
-    command = [ffmpeg_exe(), "-nostdin", "-hide_banner", "-loglevel", "error", "-y",
-               "-f", "rawvideo", "-pix_fmt", "rgb24", "-s", f"{width}x{height}", "-r", f"{fps}", "-i", "-",
-               *ENCODER, "-threads", "1", "-movflags", "+faststart", path]  # fmt: skip
-    done = subprocess.run(command, input=np.ascontiguousarray(frames, np.uint8).tobytes(), capture_output=True)
-    if done.returncode != 0:
-        raise InputError(f"{path}: ffmpeg could not encode {n} frames ({done.stderr.decode(errors='replace')[-200:]})")
+class Mp4Writer:
+    """An H.264 MP4 written frame batch by frame batch through one ffmpeg process, frame k at k / fps seconds.
+    4:4:4 chroma and CRF 12 keep the codec error small and any frame size valid; GOP 2 (as LeRobot encodes)
+    keeps seeking cheap."""
+
+    def __init__(self, path: str, height: int, width: int, fps: float):
+        self.path, self.frames = path, 0
+        self._log = tempfile.TemporaryFile()  # a file, not a pipe: a chatty ffmpeg cannot block on it
+        command = [ffmpeg_exe(), "-nostdin", "-hide_banner", "-loglevel", "error", "-y",
+                   "-f", "rawvideo", "-pix_fmt", "rgb24", "-s", f"{width}x{height}", "-r", f"{fps}", "-i", "-",
+                   *ENCODER, "-threads", "1", "-movflags", "+faststart", path]  # fmt: skip
+        self._process = subprocess.Popen(command, stdin=subprocess.PIPE, stderr=self._log)
+
+    def write(self, frames: np.ndarray) -> None:
+        try:
+            self._process.stdin.write(np.ascontiguousarray(frames, np.uint8).tobytes())
+        except BrokenPipeError:
+            self._failed()
+        self.frames += len(frames)
+
+    def close(self) -> None:
+        self._process.stdin.close()
+        if self._process.wait() != 0:
+            self._failed()
+        self._log.close()
+
+    def _failed(self) -> None:
+        self._process.kill()
+        self._process.wait()
+        self._log.seek(0)
+        message = " ".join(self._log.read().decode(errors="replace").split())[-300:]
+        raise InputError(f"{self.path}: ffmpeg could not encode the frames ({message or 'no message'})")

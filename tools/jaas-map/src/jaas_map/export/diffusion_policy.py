@@ -13,10 +13,9 @@ import numcodecs
 import numpy as np
 import zarr
 
-from advdex_common.errors import InputError
 from advdex_common.store import JaasStore
 from advdex_common.store.layout import IMAGE_CHUNK_FRAMES, LOWDIM_CHUNK_FRAMES
-from advdex_common.store.location import Location, build_location, publish
+from jaas_map.export.target import built_in_place_of
 
 LOWDIM_COMPRESSOR = numcodecs.Blosc(cname="lz4", clevel=5, shuffle=numcodecs.Blosc.SHUFFLE)
 IMAGE_COMPRESSOR = numcodecs.Zstd(level=3)
@@ -36,20 +35,11 @@ DATA_ARRAYS = {
 
 def export_diffusion_policy(store: JaasStore, out: str, overwrite: bool = False) -> str:
     """Write ``store`` as a Zarr v2 replay buffer at ``out`` (a local directory or .zarr.zip); returns ``out``."""
-    target = Location.parse(out)
-    if target.fs is not None:
-        raise InputError(f"{out}: export writes local directories or .zarr.zip files, not remote URLs")
-    if target.exists() and not overwrite:
-        raise InputError(f"{out} exists; pass --overwrite to replace it")
-    build = build_location(target)
-    try:
+    with built_in_place_of(out, overwrite, zip_ok=True) as build:
         root = zarr.open_group(build.zarr_store(read_only=False), mode="w", zarr_format=2)
         _write_data(root, store)
         _write_meta(root, store)
         root.attrs.update({"exported_from": store.url, "jaas_store": store.attrs})
-        publish(build, target, overwrite)
-    finally:
-        build.remove()
     return out
 
 
