@@ -77,7 +77,8 @@ def _frame_columns(store: JaasStore, fps: float) -> tuple[dict[str, np.ndarray],
     action, action_mask = store.actions()
     episode = np.repeat(np.arange(store.n_episodes), np.diff(store.episode_ends, prepend=0))
     frame_index = np.arange(store.n_frames) - np.concatenate([[0], store.episode_ends[:-1]])[episode]
-    task_of_episode = {text: k for k, text in enumerate(dict.fromkeys(store.instructions))}
+    task_index = {text: k for k, text in enumerate(dict.fromkeys(store.instructions))}
+    episode_task = np.array([task_index[text] for text in store.instructions], np.int64)
     columns = {
         "observation.state": (store.load("jaas").astype(np.float32), slot_names),
         "observation.state_mask": (store.load("jaas_mask").astype(bool), slot_names),
@@ -93,7 +94,7 @@ def _frame_columns(store: JaasStore, fps: float) -> tuple[dict[str, np.ndarray],
     out = {name: values for name, (values, _) in columns.items()}
     out.update({"timestamp": (frame_index / fps).astype(np.float32), "frame_index": frame_index,
                 "episode_index": episode, "index": np.arange(store.n_frames),
-                "task_index": np.array([task_of_episode[store.instructions[e]] for e in episode], np.int64)})  # fmt: skip
+                "task_index": episode_task[episode]})  # fmt: skip
     features.update({name: {"dtype": dtype, "shape": [1], "names": None} for name, dtype in INDEX_FEATURES.items()})
     return out, features
 
