@@ -28,9 +28,10 @@ NAMES = ["x", "y", "z", "qx", "qy", "qz", "qw", "gripper_mm"]
 
 
 def _frame_image(episode: int, t: int, camera: int) -> np.ndarray:
-    """Smooth content (a codec keeps it well) whose level differs by 40 between frames: a wrong frame is far off."""
+    """Smooth content (a codec keeps it well) whose level differs by 30 between any two frames of the data set
+    (7 frames: 20 ... 200), so a wrong frame is far off."""
     y, x = np.mgrid[0:HEIGHT, 0:WIDTH]
-    level = 30 + 40 * (t + 4 * episode) % 200
+    level = 20 + 30 * (t + EPISODE_LENGTHS[0] * episode)
     image = np.stack([level + x // 4, level + y // 4, np.full_like(x, 60 + 50 * camera)], axis=-1)
     return np.clip(image, 0, 255).astype(np.uint8)
 
