@@ -59,7 +59,8 @@ def test_export_has_the_v3_layout(exported):
     assert data["timestamp"].to_pylist() == pytest.approx([0, 1 / 15, 2 / 15, 3 / 15, 0, 1 / 15, 2 / 15])
     assert data["episode_index"].to_pylist() == [0, 0, 0, 0, 1, 1, 1] and data["index"].to_pylist() == list(range(7))
     tasks = pq.read_table(root / "meta" / "tasks.parquet")
-    assert tasks.to_pylist() == [{"task_index": 0, "task": "push the cube"}, {"task_index": 1, "task": "open the drawer"}]
+    assert tasks["task"].to_pylist() == ["push the cube", "open the drawer"]
+    assert tasks["task_index"].to_pylist() == [0, 1]
     assert json.loads(tasks.schema.metadata[b"pandas"])["index_columns"] == ["task"]  # lerobot indexes by the text
     episodes = pq.read_table(root / "meta" / "episodes" / "chunk-000" / "file-000.parquet").to_pylist()
     assert [e["dataset_from_index"] for e in episodes] == [0, 4] and [e["length"] for e in episodes] == [4, 3]
