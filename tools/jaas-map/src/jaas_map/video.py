@@ -1,8 +1,9 @@
 """MP4 video in and out through the ffmpeg binary that imageio-ffmpeg ships (H.264, AV1 and HEVC decoders).
 
 Frames are located by their presentation timestamps, as LeRobot's own decoders do: ffmpeg seeks to the keyframe
-before the first wanted time, decodes, and reports each frame's pts (``showinfo``, with ``-copyts`` so the times
-are the file's own); each wanted time takes the nearest decoded frame, which must lie within ``tolerance_s``.
+before the first wanted time, decodes up to the last one, and reports each frame's pts (``showinfo``, with
+``-copyts`` so the times are the file's own); each wanted time takes the nearest decoded frame, which must lie
+within ``tolerance_s``.
 """
 
 from __future__ import annotations
@@ -32,10 +33,11 @@ def decode_frames(path: str, times: np.ndarray, tolerance_s: float = LEROBOT_TOL
     RGB. InputError when the file cannot be decoded or a time has no frame within ``tolerance_s``."""
     times = np.asarray(times, np.float64)
     first, last = float(times.min()), float(times.max())
-    window = f"between(t,{first - tolerance_s:.9f},{last + tolerance_s:.9f})"
+    # trim, unlike select, ends the filter graph after the window, so ffmpeg stops decoding there
+    window = f"trim=start={first - tolerance_s:.9f}:end={last + tolerance_s:.9f}"
     command = [ffmpeg_exe(), "-nostdin", "-hide_banner", "-loglevel", "info", "-threads", "1",
                "-noaccurate_seek", "-ss", f"{max(0.0, first - 1.0):.9f}", "-copyts", "-i", path,
-               "-vf", f"select='{window}',showinfo", "-fps_mode", "passthrough",
+               "-vf", f"{window},showinfo", "-fps_mode", "passthrough",
                "-f", "rawvideo", "-pix_fmt", "rgb24", "-"]  # fmt: skip
     try:
         done = subprocess.run(command, capture_output=True, check=False)
@@ -47,7 +49,8 @@ def decode_frames(path: str, times: np.ndarray, tolerance_s: float = LEROBOT_TOL
         raise InputError(f"{path}: ffmpeg cannot decode the video ({last_line.strip()})")
     shown = SHOWINFO.findall(log)
     if not shown:
-        raise InputError(f"{path}: the video has no frame between {first:.4f} s and {last:.4f} s")
+        low, high = first - tolerance_s, last + tolerance_s
+        raise InputError(f"{path}: the video has no frame between {low:.6f} s and {high:.6f} s")
     width, height = int(shown[0][1]), int(shown[0][2])
     pts = np.array([float(t) for t, _, _ in shown])
     frames = np.frombuffer(done.stdout, np.uint8)
