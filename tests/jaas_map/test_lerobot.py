@@ -7,22 +7,9 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 from scipy.spatial.transform import Rotation
 from tests.jaas_map.conftest import run
+from tests.jaas_map.lerobot_fixture import GRIPPER_MAPPING, STATE_NAMES, gripper_jaas
 
-from advdex_common.embodiments import get_embodiment
 from advdex_common.store import open_store
-
-MAPPING = """
-embodiment: gripper
-hands:
-  right:
-    column: observation.state
-    wrist_position: [x, y, z]
-    wrist_rotation: [qx, qy, qz, qw]
-    rotation_form: quat_xyzw
-    joints: {width: gripper_mm}
-    scale: {width: 0.001}
-"""
-NAMES = ["x", "y", "z", "qx", "qy", "qz", "qw", "gripper_mm"]
 
 
 def make_dataset(root, episodes=(5, 7), quat_norm=1.0):
@@ -30,7 +17,7 @@ def make_dataset(root, episodes=(5, 7), quat_norm=1.0):
     (root / "meta").mkdir(parents=True)
     (root / "data" / "chunk-000").mkdir(parents=True)
     info = {"codebase_version": "v3.0", "fps": 15,
-            "features": {"observation.state": {"dtype": "float32", "shape": [8], "names": NAMES}}}  # fmt: skip
+            "features": {"observation.state": {"dtype": "float32", "shape": [8], "names": STATE_NAMES}}}  # fmt: skip
     (root / "meta" / "info.json").write_text(json.dumps(info))
     pq.write_table(pa.table({"task_index": [0, 1], "task": ["push the cube", "open the drawer"]}),
                    root / "meta" / "tasks.parquet")  # fmt: skip
@@ -50,23 +37,21 @@ def make_dataset(root, episodes=(5, 7), quat_norm=1.0):
 
 def test_lerobot_directory(tmp_path):
     states = make_dataset(tmp_path / "ds")
-    (tmp_path / "map.yaml").write_text(MAPPING)
+    (tmp_path / "map.yaml").write_text(GRIPPER_MAPPING)
     out = run("jaas-map --from lerobot --mapping map.yaml ds --out ds.zarr", tmp_path, check=True).stdout.strip()
     store = open_store(str(tmp_path / out))
     assert store.n_episodes == 2 and store.n_frames == 12 and store.fps == 15
     assert store.tasks == ["push the cube", "open the drawer"]
-    state = states[1].astype(np.float32).astype(np.float64)
-    native = np.column_stack([state[:, :3], Rotation.from_quat(state[:, 3:7]).as_rotvec(), state[:, 7] * 0.001])
-    expected, _ = get_embodiment("gripper").to_jaas(np.concatenate([native, np.zeros_like(native)], 1), ("right",))
+    expected = gripper_jaas(states[1].astype(np.float32))
     np.testing.assert_allclose(store.load("jaas")[5:12], expected, atol=1e-5)
 
 
 def test_lerobot_mapping_errors(tmp_path):
     make_dataset(tmp_path / "ds", quat_norm=3.0)
-    (tmp_path / "map.yaml").write_text(MAPPING)
+    (tmp_path / "map.yaml").write_text(GRIPPER_MAPPING)
     result = run("jaas-map --from lerobot --mapping map.yaml ds --out o.zarr", tmp_path)
     assert result.returncode == 2 and "quaternion at frame 0 has norm 3.0000" in result.stderr
-    (tmp_path / "bad.yaml").write_text(MAPPING.replace("width: gripper_mm", "finger: gripper_mm"))
+    (tmp_path / "bad.yaml").write_text(GRIPPER_MAPPING.replace("width: gripper_mm", "finger: gripper_mm"))
     result = run("jaas-map --from lerobot --mapping bad.yaml ds --out o.zarr", tmp_path)
     assert result.returncode == 2 and "unknown joints ['finger']" in result.stderr
     result = run("jaas-map --from lerobot ds --out o.zarr", tmp_path)

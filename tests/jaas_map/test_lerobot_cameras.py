@@ -9,53 +9,27 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
-from scipy.spatial.transform import Rotation
 from tests.in_process import invoke
-from tests.jaas_map.data.make_lerobot_dataset import expected_lerobot_frames
+from tests.jaas_map.lerobot_fixture import FIXTURE, GRIPPER_MAPPING, expected, gripper_jaas
 
-from advdex_common.embodiments import get_embodiment
 from advdex_common.store import open_store
 from jaas_map.cli import main
 from jaas_map.convert import ConvertOptions, convert
 from jaas_map.images import resize_images
 
-FIXTURE = Path(__file__).parent / "data" / "lerobot_dataset"
-MAPPING = """
-embodiment: gripper
-hands:
-  right:
-    column: observation.state
-    wrist_position: [x, y, z]
-    wrist_rotation: [qx, qy, qz, qw]
-    rotation_form: quat_xyzw
-    joints: {width: gripper_mm}
-    scale: {width: 0.001}
-"""
 # lerobot's AV1 at CRF 30 on these 64 x 48 frames: max 6, mean 1.5 levels off; any other frame is >= 30 off
 VIDEO_MAX_ERROR, VIDEO_MEAN_ERROR = 12, 3.0
 
 
 @pytest.fixture
 def mapping(tmp_path) -> str:
-    (tmp_path / "map.yaml").write_text(MAPPING)
+    (tmp_path / "map.yaml").write_text(GRIPPER_MAPPING)
     return str(tmp_path / "map.yaml")
 
 
 def lerobot_store(tmp_path, mapping, dataset=FIXTURE, **options):
     out = convert([str(dataset)], str(tmp_path / "s.zarr"), ConvertOptions("lerobot", mapping=mapping, **options))
     return open_store(out)
-
-
-def expected(key: str) -> np.ndarray:
-    return np.concatenate([episode[key] for episode in expected_lerobot_frames()])
-
-
-def gripper_jaas(rows: np.ndarray) -> np.ndarray:
-    """What the mapping makes of (T, 8) rows [xyz, quat xyzw, jaw mm]."""
-    rows = rows.astype(np.float64)
-    native = np.column_stack([rows[:, :3], Rotation.from_quat(rows[:, 3:7]).as_rotvec(), rows[:, 7] * 0.001])
-    jaas_, _ = get_embodiment("gripper").to_jaas(np.concatenate([native, np.zeros_like(native)], 1), ("right",))
-    return jaas_
 
 
 def test_image_camera_comes_through_pixel_for_pixel(tmp_path, mapping):

@@ -8,6 +8,7 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 from tests.in_process import invoke
+from tests.jaas_map.lerobot_fixture import FIXTURE, GRIPPER_MAPPING
 
 from advdex_common import jaas
 from advdex_common.store import open_store
@@ -15,18 +16,6 @@ from jaas_map.cli import main
 from jaas_map.convert import ConvertOptions, convert
 from jaas_map.export.lerobot import CAMERA, export_lerobot
 
-FIXTURE = Path(__file__).parent / "data" / "lerobot_dataset"
-SOURCE_MAPPING = """
-embodiment: gripper
-hands:
-  right:
-    column: observation.state
-    wrist_position: [x, y, z]
-    wrist_rotation: [qx, qy, qz, qw]
-    rotation_form: quat_xyzw
-    joints: {width: gripper_mm}
-    scale: {width: 0.001}
-"""
 # the export's own native column, by the names it gives the elements
 EXPORT_MAPPING = """
 embodiment: gripper
@@ -42,7 +31,7 @@ CODEC_MAX_ERROR, CODEC_MEAN_ERROR = 12, 3.0  # H.264 4:4:4 at CRF 12 of already 
 
 @pytest.fixture
 def exported(tmp_path):
-    (tmp_path / "source.yaml").write_text(SOURCE_MAPPING)
+    (tmp_path / "source.yaml").write_text(GRIPPER_MAPPING)
     options = ConvertOptions("lerobot", mapping=str(tmp_path / "source.yaml"), camera="top", actions="action")
     store = open_store(convert([str(FIXTURE)], str(tmp_path / "s.zarr"), options))
     return store, Path(export_lerobot(store, str(tmp_path / "export")))
