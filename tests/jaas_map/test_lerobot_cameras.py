@@ -2,6 +2,7 @@
 ``image`` camera pixel for pixel, the ``video`` camera within codec error and at the right frames, ``--camera``,
 ``--image-size``, ``--actions action``, and unreadable cameras as one-line errors."""
 
+import json
 import shutil
 from pathlib import Path
 
@@ -10,15 +11,18 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 from tests.in_process import invoke
+from tests.jaas_map.data.make_lerobot_dataset import expected_lerobot_frames
 from tests.jaas_map.lerobot_fixture import FIXTURE, GRIPPER_MAPPING, expected, gripper_jaas
 
 from advdex_common.store import open_store
 from jaas_map.cli import main
 from jaas_map.convert import ConvertOptions, convert
 from jaas_map.images import resize_images
+from jaas_map.video import Mp4Writer
 
 # lerobot's AV1 at CRF 30 on these 64 x 48 frames: max 6, mean 1.5 levels off; any other frame is >= 30 off
 VIDEO_MAX_ERROR, VIDEO_MEAN_ERROR = 12, 3.0
+V21_VIDEO_PATH = "videos/chunk-{episode_chunk:03d}/{video_key}/episode_{episode_index:06d}.mp4"
 
 
 @pytest.fixture
@@ -105,3 +109,27 @@ def test_unreadable_video_is_exit_2(tmp_path, mapping, damage, message):
                     "--camera", "top")  # fmt: skip
     assert result.one_line_error and message in result.stderr, result.stderr
     assert not (tmp_path / "s.zarr").exists()
+
+
+def test_v21_per_episode_videos(tmp_path, mapping):
+    """LeRobot v2.1 stores one mp4 per episode (``videos/chunk-000/KEY/episode_000001.mp4``), each from 0 s."""
+    dataset = broken_copy(tmp_path)
+    info = json.loads((dataset / "meta" / "info.json").read_text())
+    info.update(codebase_version="v2.1", video_path=V21_VIDEO_PATH)
+    (dataset / "meta" / "info.json").write_text(json.dumps(info))
+    shutil.rmtree(dataset / "videos")
+    shutil.rmtree(dataset / "meta" / "episodes")  # v2.1 keeps episodes.jsonl, which locating videos does not need
+    for e, episode in enumerate(expected_lerobot_frames()):
+        path = dataset / V21_VIDEO_PATH.format(episode_chunk=0, video_key="observation.images.top", episode_index=e)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        writer = Mp4Writer(str(path), *episode["top"].shape[1:3], fps=15)
+        writer.write(episode["top"])
+        writer.close()
+    images = lerobot_store(tmp_path, mapping, dataset=dataset, camera="top").load("image").astype(int)
+    error = np.abs(images - expected("top"))
+    assert error.max() <= VIDEO_MAX_ERROR and error.mean() <= VIDEO_MEAN_ERROR
+
+
+def test_lerobot_options_with_another_source_are_refused(tmp_path):
+    result = invoke(main, "--from", "mano", tmp_path / "x.npz", "--camera", "top", "--actions", "action")
+    assert result.one_line_error and "--camera, --actions action: only with --from lerobot" in result.stderr
