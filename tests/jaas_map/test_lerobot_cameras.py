@@ -40,6 +40,7 @@ def test_image_camera_comes_through_pixel_for_pixel(tmp_path, mapping):
     store = lerobot_store(tmp_path, mapping, camera="wrist")
     assert store.n_episodes == 2 and store.fps == 15 and store.tasks == ["push the cube", "open the drawer"]
     np.testing.assert_array_equal(store.load("image"), expected("wrist"))
+    assert "data/image is LeRobot camera observation.images.wrist (image feature)" in store.attrs["provenance"]["notes"]
     np.testing.assert_allclose(store.load("jaas"), gripper_jaas(expected("state")), atol=1e-6)
 
 
@@ -61,6 +62,9 @@ def test_image_size_resizes_bilinearly(tmp_path, mapping):
 def test_actions_from_the_action_column(tmp_path, mapping):
     store = lerobot_store(tmp_path, mapping, camera="none", actions="action")
     assert not store.has_images and store.has_actions
+    assert store.attrs["provenance"]["notes"] == [
+        "LeRobot cameras not converted (--camera none): observation.images.top, observation.images.wrist"
+    ]
     action, _ = store.actions()
     np.testing.assert_allclose(action, gripper_jaas(expected("action")), atol=1e-6)
     np.testing.assert_allclose(store.load("jaas"), gripper_jaas(expected("state")), atol=1e-6)

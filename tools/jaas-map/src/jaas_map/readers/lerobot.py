@@ -26,7 +26,7 @@ import numpy as np
 from advdex_common import jaas
 from advdex_common.errors import InputError
 from jaas_map.readers.arm_kinematics import ArmChain
-from jaas_map.readers.lerobot_cameras import episode_images, pick_camera
+from jaas_map.readers.lerobot_cameras import camera_note, episode_images, pick_camera
 from jaas_map.readers.lerobot_dataset import LeRobotDataset, open_lerobot
 from jaas_map.readers.lerobot_mapping import (
     ROTATION_FORMS,
@@ -57,6 +57,7 @@ def read_lerobot(root: str, options: LeRobotOptions) -> list[SourceEpisode]:
     arm = _arm_chain(mapping, options)
     dataset = open_lerobot(root)
     camera = pick_camera(dataset, options.camera)
+    notes = (camera_note(dataset, camera),) if dataset.cameras() else ()
     state = _native(dataset, mapping, arm, None)
     action = _native(dataset, mapping, arm, ACTION_COLUMN) if options.actions == "action" else None
     episodes = dataset.episode_index
@@ -78,6 +79,7 @@ def read_lerobot(root: str, options: LeRobotOptions) -> list[SourceEpisode]:
                 fps=dataset.fps,
                 image=episode_images(dataset, camera, rows, int(e)) if camera else None,
                 action=None if action is None else _checked(f"{root} episode {int(e)} action", action[rows], mapping),
+                notes=notes,
             )  # fmt: skip
         )
     return out

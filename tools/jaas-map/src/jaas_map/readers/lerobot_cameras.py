@@ -36,6 +36,14 @@ def pick_camera(dataset: LeRobotDataset, camera: str | None) -> str | None:
     return next(iter(cameras), None)
 
 
+def camera_note(dataset: LeRobotDataset, camera: str | None) -> str:
+    """The provenance note that says which camera the images are, or that the cameras were left out."""
+    cameras = dataset.cameras()
+    if camera is None:
+        return f"LeRobot cameras not converted (--camera none): {', '.join(cameras)}"
+    return f"data/image is LeRobot camera {camera} ({cameras[camera]} feature)"
+
+
 def episode_images(dataset: LeRobotDataset, key: str, rows: np.ndarray, episode: int) -> np.ndarray:
     """(T, H, W, 3) uint8 frames of camera ``key`` for the sorted parquet rows ``rows`` of ``episode``."""
     if dataset.cameras()[key] == "image":
