@@ -18,8 +18,9 @@ from advdex_common.errors import InputError
 
 LEROBOT_TOLERANCE_S = 1e-4  # LeRobotDataset's default tolerance between a frame's timestamp and the video's
 SHOWINFO = re.compile(r"\bn:\s*\d+\s+pts:\s*-?\d+\s+pts_time:(\S+).*?\bs:(\d+)x(\d+)")
-ENCODER = ("-c:v", "libx264", "-pix_fmt", "yuv444p", "-crf", "12", "-g", "2", "-preset", "medium")
-ENCODER_INFO = {"video.codec": "h264", "video.pix_fmt": "yuv444p", "video.g": 2, "video.crf": 12}
+PIX_FMT, CRF, GOP = "yuv444p", 12, 2
+ENCODER = ("-c:v", "libx264", "-pix_fmt", PIX_FMT, "-crf", str(CRF), "-g", str(GOP), "-preset", "medium")
+ENCODER_INFO = {"video.codec": "h264", "video.pix_fmt": PIX_FMT, "video.g": GOP, "video.crf": CRF}  # info.json
 
 
 def ffmpeg_exe() -> str:

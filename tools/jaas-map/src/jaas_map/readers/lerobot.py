@@ -19,6 +19,7 @@ An arm that records joint angles gives ``arm_joints: {URDF joint: element}`` ins
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -39,7 +40,6 @@ from jaas_map.readers.native import check_native
 from jaas_map.readers.source import SourceEpisode
 
 ACTION_COLUMN = "action"
-ACTION_SOURCES = ("next_state", "action")
 
 
 @dataclass(frozen=True)
@@ -51,8 +51,9 @@ class LeRobotOptions:
     ee_link: str | None = None
 
 
-def read_lerobot(root: str, options: LeRobotOptions) -> list[SourceEpisode]:
-    """All episodes of a LeRobot data set directory, in episode order."""
+def read_lerobot(root: str, options: LeRobotOptions) -> Iterator[SourceEpisode]:
+    """The episodes of a LeRobot data set directory, in episode order, one at a time (an episode's decoded frames
+    are held only while it is converted)."""
     mapping = load_mapping(options.mapping)
     arm = _arm_chain(mapping, options)
     dataset = open_lerobot(root)
@@ -64,25 +65,21 @@ def read_lerobot(root: str, options: LeRobotOptions) -> list[SourceEpisode]:
     task_index = (
         np.asarray(dataset.frames["task_index"].to_numpy()) if "task_index" in dataset.frames.column_names else None
     )
-    out = []
     for e in np.unique(episodes):
         rows = episodes == e
         task = dataset.tasks.get(int(task_index[rows][0])) if task_index is not None else None
-        out.append(
-            SourceEpisode(
-                path=f"{root}#episode={int(e)}",
-                embodiment=mapping.hand,
-                native=_checked(f"{root} episode {int(e)}", state[rows], mapping),
-                hands=tuple(s for s in jaas.HANDS if s in mapping.hands),
-                instruction=task,
-                task=task,
-                fps=dataset.fps,
-                image=episode_images(dataset, camera, rows, int(e)) if camera else None,
-                action=None if action is None else _checked(f"{root} episode {int(e)} action", action[rows], mapping),
-                notes=notes,
-            )  # fmt: skip
+        yield SourceEpisode(
+            path=f"{root}#episode={int(e)}",
+            embodiment=mapping.hand,
+            native=_checked(f"{root} episode {int(e)}", state[rows], mapping),
+            hands=tuple(s for s in jaas.HANDS if s in mapping.hands),
+            instruction=task,
+            task=task,
+            fps=dataset.fps,
+            image=episode_images(dataset, camera, rows, int(e)) if camera else None,
+            action=None if action is None else _checked(f"{root} episode {int(e)} action", action[rows], mapping),
+            notes=notes,
         )
-    return out
 
 
 def _arm_chain(mapping: LeRobotMapping, options: LeRobotOptions) -> ArmChain | None:
