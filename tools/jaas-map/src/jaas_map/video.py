@@ -26,7 +26,10 @@ ENCODER_INFO = {"video.codec": "h264", "video.pix_fmt": PIX_FMT, "video.g": GOP,
 def ffmpeg_exe() -> str:
     import imageio_ffmpeg
 
-    return imageio_ffmpeg.get_ffmpeg_exe()
+    try:
+        return imageio_ffmpeg.get_ffmpeg_exe()
+    except RuntimeError as err:  # a platform without imageio-ffmpeg's bundled binary and no IMAGEIO_FFMPEG_EXE
+        raise InputError(f"videos need an ffmpeg binary: {' '.join(str(err).split())}") from None
 
 
 def decode_frames(path: str, times: np.ndarray, tolerance_s: float = LEROBOT_TOLERANCE_S) -> np.ndarray:
