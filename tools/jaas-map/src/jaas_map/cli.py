@@ -18,7 +18,7 @@ from jaas_map.examples import FORMATS, write_examples
 from jaas_map.inspect_store import coverage_table, overview_table, stats_table, summarize
 
 COMMANDS = ("convert", "inspect", "validate", "merge", "example", "keypoints", "export")
-EXPORT_FORMATS = ("diffusion_policy",)
+EXPORT_FORMATS = ("diffusion_policy", "lerobot")
 app = typer.Typer(
     add_completion=False,
     no_args_is_help=True,
@@ -30,6 +30,11 @@ app = typer.Typer(
 class Frame(StrEnum):
     world = "world"
     camera = "camera"
+
+
+class ActionSource(StrEnum):
+    next_state = "next_state"
+    action = "action"
 
 
 class PoseSpace(StrEnum):
@@ -61,15 +66,34 @@ def convert_command(
     scale: Annotated[
         float, typer.Option(help="multiply input lengths (positions, object points) by this: 0.001 for millimetres")
     ] = 1.0,
+    image_size: Annotated[
+        int | None, typer.Option(help="resize images to N x N pixels (bilinear, antialiased)")
+    ] = None,
+    camera: Annotated[
+        str | None, typer.Option(help="LeRobot camera feature for data/image (several: required; none: no images)")
+    ] = None,
+    actions: Annotated[
+        ActionSource, typer.Option(help="LeRobot: the store's actions are the next states or the action column")
+    ] = ActionSource.next_state,
+    urdf: Annotated[str | None, typer.Option(help="LeRobot arm of joint angles: its URDF (with --ee-link)")] = None,
+    ee_link: Annotated[str | None, typer.Option(help="the URDF link whose pose is the wrist (with --urdf)")] = None,
 ) -> None:
     """Convert trajectories into one JAAS store and print its path."""
     if fps is not None and not fps > 0:
         raise InputError(f"--fps must be positive, got {fps}")
     if not (np.isfinite(scale) and scale > 0):
         raise InputError(f"--scale must be a positive number, got {scale}")
+    if image_size is not None and image_size < 1:
+        raise InputError(f"--image-size must be a positive number of pixels, got {image_size}")
+    lerobot_only = {"--mapping": mapping, "--camera": camera, "--urdf": urdf, "--ee-link": ee_link,
+                    "--actions action": actions == ActionSource.action or None}  # fmt: skip
+    misplaced = [name for name, value in lerobot_only.items() if value is not None]
+    if source != "lerobot" and misplaced:
+        raise InputError(f"{', '.join(misplaced)}: only with --from lerobot")
     options = ConvertOptions(source=source, domain=domain, task=task, instruction=instruction, fps=fps,
                              frame=frame.value, mapping=mapping, mano_pose=mano_pose.value, mano_model=mano_model,
-                             overwrite=overwrite, quiet=quiet, scale=scale)  # fmt: skip
+                             overwrite=overwrite, quiet=quiet, scale=scale, image_size=image_size, camera=camera,
+                             actions=actions.value, urdf=urdf, ee_link=ee_link)  # fmt: skip
     emit(convert(paths_from_args_or_stdin(inputs), out, options))
 
 
@@ -134,16 +158,20 @@ def keypoints_command(
 @app.command("export")
 def export_command(
     store: Annotated[str | None, typer.Argument(help="store path or URL; stdin when omitted")] = None,
-    fmt: Annotated[str, typer.Option("--format", help="diffusion_policy (a Zarr v2 replay buffer)")] = ...,
+    fmt: Annotated[
+        str, typer.Option("--format", help="diffusion_policy (a Zarr v2 replay buffer) | lerobot (a v3.0 data set)")
+    ] = ...,
     out: Annotated[str, typer.Option(help="the exported data set")] = ...,
     overwrite: Annotated[bool, typer.Option(help="replace an existing --out")] = False,
 ) -> None:
     """Write a store in another toolkit's format and print its path."""
     from jaas_map.export.diffusion_policy import export_diffusion_policy
+    from jaas_map.export.lerobot import export_lerobot
 
     if fmt not in EXPORT_FORMATS:
         raise InputError(f"unknown export format {fmt!r}; expected one of {', '.join(EXPORT_FORMATS)}")
-    emit(export_diffusion_policy(open_store(_one_store(store)), out, overwrite=overwrite))
+    exporter = export_lerobot if fmt == "lerobot" else export_diffusion_policy
+    emit(exporter(open_store(_one_store(store)), out, overwrite=overwrite))
 
 
 @app.command("example")
