@@ -17,6 +17,7 @@ from scipy.spatial.transform import Rotation
 
 from advdex_common import jaas
 from advdex_common.errors import InputError
+from advdex_common.rotations import euler_xyz_to_matrix
 from advdex_common.skeleton import j0 as template_j0
 from advdex_common.store import open_store
 from jaas_map.convert import ConvertOptions, convert
@@ -35,6 +36,17 @@ def as_rotvec(quats: np.ndarray) -> np.ndarray:
     rotvec = Rotation.from_quat(quats).as_rotvec()
     angle = np.linalg.norm(rotvec, axis=1, keepdims=True)
     return np.where(angle > np.pi - 1e-3, rotvec * (np.pi - 1e-3) / angle, rotvec)
+
+
+def assert_same_jaas(got: np.ndarray, expected: np.ndarray) -> None:
+    """Equal to 1e-6, the finger joints compared as rotations: near a half turn the Euler triple of one rotation
+    has two forms ((a, b, c) and (a + pi, pi - b, c + pi)), and float noise may pick either."""
+    joints = np.zeros(jaas.JAAS_DIM, bool)
+    for side in jaas.HANDS:
+        joints[jaas.hand_slice(side)][jaas.FINGER_JOINTS] = True
+    np.testing.assert_allclose(got[:, ~joints], expected[:, ~joints], atol=1e-6)
+    as_matrices = lambda x: euler_xyz_to_matrix(x[:, joints].reshape(len(x), -1, 3))  # noqa: E731
+    np.testing.assert_allclose(as_matrices(got), as_matrices(expected), atol=1e-6)
 
 
 def convert_in(folder: Path, name: str, mano_model: str | None = None, **arrays):
@@ -61,7 +73,7 @@ def test_axis_angle_and_matrices_give_the_same_store(quats, orient_form):
         a = convert_in(folder, "aa", global_orient=rotvec[:, 0], hand_pose=rotvec[:, 1:].reshape(FRAMES, 45),
                        transl=transl)  # fmt: skip
         m = convert_in(folder, "mat", global_orient=orient_matrices, hand_pose=matrices[:, 1:], transl=transl)
-        np.testing.assert_allclose(m.load("jaas"), a.load("jaas"), atol=1e-6)
+        assert_same_jaas(m.load("jaas"), a.load("jaas"))
         np.testing.assert_allclose(m.load("native"), a.load("native"), atol=1e-6)
         assert (m.load("jaas_mask") == a.load("jaas_mask")).all()
 
