@@ -65,7 +65,8 @@ def checked_action(action) -> tuple[np.ndarray, np.ndarray]:
 
 
 def run_trial(env, policy, trial: Trial, *, replan: int, time_limit_s: float | None = None,
-              watch: Callable[[object], None] | None = None, perturb: Perturbation | None = None) -> dict:  # fmt: skip
+              watch: Callable[[object], None] | None = None,
+              perturb: Perturbation = Perturbation()) -> dict:  # fmt: skip
     """Run one trial on ``env`` (a TaskEnv); ``time_limit_s`` shortens the task's limit; ``watch(env)`` is called
     after the reset and after every control step (to record a video); ``perturb`` executes the policy's commands
     with a drifting offset while ``env.command`` keeps the policy's own (``runner.perturb``). Returns the trial's
@@ -81,7 +82,7 @@ def run_trial(env, policy, trial: Trial, *, replan: int, time_limit_s: float | N
     limit = env.time_limit_s if time_limit_s is None else min(time_limit_s, env.time_limit_s)
     hand_dim = env.embodiment.native_dim
     watch = watch or (lambda _: None)
-    perturber = Perturber(perturb, trial_seed(spec) ^ PERTURB_STREAM) if perturb and perturb.scale > 0 else None
+    perturber = Perturber(perturb, trial_seed(spec) ^ PERTURB_STREAM) if perturb.scale > 0 else None
 
     def over() -> bool:
         return env.done or observation["time"] >= limit - TIME_EPS

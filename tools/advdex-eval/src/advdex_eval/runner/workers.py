@@ -52,7 +52,7 @@ class WorkerConfig:
     video_dir: str | None = None
     env_target: str = "advdex_eval.env:TaskEnv"
     threads: int = 1  # torch threads per worker
-    perturb: Perturbation | None = None  # perturbed execution (demos' --perturb; runner.perturb)
+    perturb: Perturbation = Perturbation()  # perturbed execution (demos' --perturb; scale 0: none; runner.perturb)
     # "module:callable" built once per worker as callable(config): an object with begin(trial), __call__(env)
     # (after the reset and every control step), finish(record) -> fields added to the record, close();
     # advdex_eval.demos records demonstrations with it. ``watch_argument`` is its settings (picklable).
