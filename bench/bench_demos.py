@@ -2,10 +2,11 @@
 DexH13 grasp_single demonstrations at 96x96, one worker.
 
 Run: ``uv run python bench/bench_demos.py [--episodes 8]`` (about a minute on 2 cores; sets MUJOCO_GL=egl unless
-set). The episodes run in this process exactly as a demos worker runs them (as ``advdex_eval.demos.run_local``: the
-trial loop with the Recorder as its watcher: the 96 px render of camera "main", the hand's native state, the
-target's pose, and the compressed .npz of every kept episode written atomically). The policy is ``scripted``
-when it imports, else ``random`` with every episode kept (``--keep-failures``), which records the same arrays.
+set). The episodes run in this process exactly as a demos worker runs them (as ``advdex_eval.runner.local``'s
+``run_local``: the trial loop with the Recorder as its watcher: the 96 px render of camera "main", the hand's
+native state, the target's pose, and the compressed .npz of every kept episode written atomically). The policy is
+``scripted`` when it imports, else ``random`` with every episode kept (``--keep-failures``), which records the same
+arrays.
 After one warm-up episode (policy and scene built, renderer made), the steady state over the next episodes:
 ``frames_per_s`` = frames recorded / wall time, ``frames_per_cpu_s`` = frames / process CPU time (all threads,
 Mesa's llvmpipe included: the figure per core when one worker has a core to itself); ``kept`` counts only the
@@ -30,10 +31,14 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import mujoco  # noqa: E402
 
-from advdex_eval.demos import DOMAINS, PHYSICS_HZ, RecordSettings, episode_spec  # noqa: E402
+from advdex_eval.demo_recorder import RecordSettings  # noqa: E402
+from advdex_eval.demo_run import episode_spec  # noqa: E402
+from advdex_eval.demos import DOMAINS  # noqa: E402
+from advdex_eval.runner.local import EnvCache, build_watcher, run_one  # noqa: E402
 from advdex_eval.runner.plan import Trial  # noqa: E402
 from advdex_eval.runner.registry import POLICIES, PolicyContext, build_policy, resolve_policy  # noqa: E402
-from advdex_eval.runner.workers import WorkerConfig, _Envs, _run, build_watcher  # noqa: E402
+from advdex_eval.runner.workers import WorkerConfig  # noqa: E402
+from advdex_eval.sim.rates import PHYSICS_HZ  # noqa: E402
 
 TASK, EMBODIMENT, SIZE, TARGET = "grasp_single", "dexh13", 96, 100.0
 
@@ -70,14 +75,14 @@ def timed(trials, config, policy) -> tuple[list[dict], list[float], list[float],
     """The records of ``trials`` run as a demos worker runs them (``run_local``, with a policy built once for
     both passes) and, after each, the wall and CPU clocks, the render's CPU time so far and the trial's physics
     time (s)."""
-    envs = _Envs(config, render=getattr(policy, "needs_image", True))
+    envs = EnvCache(config, render=getattr(policy, "needs_image", True))
     watcher = build_watcher(config)
     if watcher is not None:
         watcher.images = TimedCamera(watcher.images)
     records, walls, cpus, renders, physics = [], [], [], [], []
     try:
         for trial in trials:
-            records.append(_run(envs, policy, trial, config, None, watcher))
+            records.append(run_one(envs, policy, trial, config, None, watcher))
             walls.append(time.perf_counter())
             cpus.append(time.process_time())
             renders.append(watcher.images.cpu_s if watcher is not None else 0.0)
@@ -102,7 +107,7 @@ def main() -> None:
         settings = RecordSettings(staging, "glove", DOMAINS[EMBODIMENT], keep_failures=not scripted)
         config = WorkerConfig(resolve_policy(policy), context, embodiment=EMBODIMENT, image_size=SIZE,
                               control_hz=10.0, physics_hz=PHYSICS_HZ, time_limit_s=args.time_limit,
-                              watch="advdex_eval.demos:Recorder", watch_argument=settings)  # fmt: skip
+                              watch="advdex_eval.demo_recorder:Recorder", watch_argument=settings)  # fmt: skip
         start = time.perf_counter()
         agent = build_policy(config.policy, context)
         built = time.perf_counter()

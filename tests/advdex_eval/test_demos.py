@@ -29,7 +29,8 @@ from tests.advdex_eval.press_policy import TARGET, PressPolicy
 from advdex_common.errors import InputError
 from advdex_eval import demos
 from advdex_eval.cli import main
-from advdex_eval.demos import Recorder, RecordSettings, episode_spec, fingertip_geoms, record_demos, video_env
+from advdex_eval.demo_recorder import Recorder, RecordSettings, fingertip_geoms, video_env
+from advdex_eval.demo_run import episode_spec, record_demos
 from advdex_eval.env import TaskEnv
 from advdex_eval.labels import VIDEO_NOISE, video_labels
 from advdex_eval.runner.execute import run_trial
@@ -294,7 +295,7 @@ def test_overwrite_and_keep_failures(tmp_path, monkeypatch, capsys):
     code, out, _ = cli(monkeypatch, capsys, *base, "press", "-n", "2")
     assert code == 0 and out.split() == [str(tmp_path / "d" / f"press_button-000{k}.npz") for k in range(2)]
     code, _, err = cli(monkeypatch, capsys, *base, "press", "-n", "1")
-    assert code == 2 and "demos.json already exists (pass --overwrite" in err
+    assert code == 2 and "demos.json exists; pass --overwrite" in err
     code, out, _ = cli(monkeypatch, capsys, *base, "press", "-n", "1", "--overwrite")
     assert code == 0 and sorted(p.name for p in (tmp_path / "d").glob("*.npz")) == ["press_button-0000.npz"]
     code, out, _ = cli(monkeypatch, capsys, *base, "random", "-n", "1", "--overwrite", "--keep-failures",

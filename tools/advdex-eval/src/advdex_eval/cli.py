@@ -18,7 +18,6 @@ from advdex_eval.predict import predict_command
 from advdex_eval.replay import replay_command
 
 EMBODIMENTS = ("dexh13", "mano", "gripper")
-PHYSICS_HZ = 500.0
 
 app = typer.Typer(
     add_completion=False,
@@ -92,12 +91,11 @@ def trials(
     from advdex_eval.runner.registry import PolicyContext, resolve_policy
     from advdex_eval.runner.run import evaluate
     from advdex_eval.runner.workers import WorkerConfig, worker_threads
+    from advdex_eval.sim.rates import PHYSICS_HZ, check_control_hz
 
     if embodiment not in EMBODIMENTS:
         raise InputError(f"unknown embodiment {embodiment!r}; expected one of {', '.join(EMBODIMENTS)}")
-    if abs(PHYSICS_HZ / control_hz - round(PHYSICS_HZ / control_hz)) > 1e-9:
-        raise InputError(f"--control-hz {control_hz:g}: physics runs at {PHYSICS_HZ:g} Hz, so the control rate must "
-                         "divide it (e.g. 10, 20, 25, 50)")  # fmt: skip
+    check_control_hz(control_hz)
     if variant not in task_registry.VARIANTS:
         raise InputError(f"unknown variant {variant!r}; expected one of {', '.join(task_registry.VARIANTS)}")
     groups = {"seen": task_registry.SEEN_TASKS, "human": task_registry.HUMAN_ONLY_TASKS, "all": task_registry.TASKS}

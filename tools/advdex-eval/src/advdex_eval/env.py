@@ -19,10 +19,11 @@ import numpy as np
 
 from advdex_common.embodiments import get_embodiment
 from advdex_common.errors import InputError
-from advdex_eval.sim import EMBODIMENTS, HandModel
+from advdex_eval.sim import EMBODIMENTS, PHYSICS_HZ, HandModel, substeps
 from advdex_eval.sim.render import OffscreenRenderer
 from advdex_eval.tasks import TrialSpec, get_task, protocol
-from advdex_eval.tasks.base import HAND_PREFIX, LOOKS, camera_pose, pose
+from advdex_eval.tasks.scene import HAND_PREFIX, LOOKS, camera_pose
+from advdex_eval.tasks.state import pose
 
 CAMERA_JITTER_STREAM = 0x43414D  # "CAM": the jitter's own random stream, so the scene's draws do not change
 
@@ -72,7 +73,7 @@ class TaskEnv:
         variant: str = "default",
         image_size: int = 96,
         control_hz: float = 10.0,
-        physics_hz: float = 500.0,
+        physics_hz: float = PHYSICS_HZ,
         render: bool = True,
         shadows: bool = False,
         camera_jitter: tuple[float, float] | None = None,
@@ -83,12 +84,12 @@ class TaskEnv:
             raise InputError(f"unknown embodiment {embodiment!r}; expected one of {', '.join(EMBODIMENTS)}")
         if control_hz <= 0 or physics_hz <= 0:
             raise InputError(f"control_hz and physics_hz must be positive, got {control_hz} and {physics_hz}")
-        ratio = physics_hz / control_hz
-        if ratio < 1 or abs(ratio - round(ratio)) > 1e-9:
+        steps = substeps(control_hz, physics_hz)
+        if steps is None:
             raise InputError(f"physics_hz / control_hz must be a whole number >= 1, got {physics_hz} / {control_hz}")
         self.embodiment_name, self.variant, self.image_size = embodiment, variant, int(image_size)
         self.embodiment = get_embodiment(embodiment)
-        self.substeps, self.timestep = round(ratio), 1.0 / physics_hz
+        self.substeps, self.timestep = steps, 1.0 / physics_hz
         self.rendering, self.shadows = render, shadows
         if camera_jitter is not None and (len(camera_jitter) != 2 or min(camera_jitter) < 0):
             raise InputError(f"camera_jitter must be (position_sd_m, angle_sd_deg) >= 0, got {camera_jitter}")

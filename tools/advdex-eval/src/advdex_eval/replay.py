@@ -50,10 +50,11 @@ def replay_command(
     """Replay a store's actions (the commands where recorded, else the next states) from each episode's own
     initial state and report the success rate: the ceiling of a policy that clones the store."""
     from advdex_common.store import open_store
-    from advdex_eval.cli import PHYSICS_HZ, report
+    from advdex_eval.cli import report
     from advdex_eval.runner.registry import PolicyContext, resolve_policy
     from advdex_eval.runner.run import evaluate
     from advdex_eval.runner.workers import WorkerConfig, worker_threads
+    from advdex_eval.sim.rates import PHYSICS_HZ
 
     urls = paths_from_args_or_stdin([store_url] if store_url else None)
     if len(urls) != 1:

@@ -6,14 +6,13 @@ from __future__ import annotations
 import json
 import math
 import os
-import secrets
 import shutil
 from pathlib import Path
 
 from rich.table import Table
 
 from advdex_common.errors import InputError
-from advdex_common.files import check_new, write_text
+from advdex_common.files import check_new, temporary_name, write_text
 
 FORMAT, VERSION = "advdex-eval-trials", 1
 Z95 = 1.959964
@@ -117,9 +116,8 @@ class ResultsDir:
             check_new(self.path / name, overwrite)
         self.created = not self.path.exists()
         self.path.mkdir(parents=True, exist_ok=True)
-        token = f"{os.getpid()}-{secrets.token_hex(4)}"
-        self.partial = self.path / f".{TRIALS}.tmp-{token}"
-        self.video_dir = self.path / f".{VIDEOS}.tmp-{token}" if videos else None
+        self.partial = self.path / temporary_name(TRIALS)
+        self.video_dir = self.path / temporary_name(VIDEOS) if videos else None
         if self.video_dir is not None:
             self.video_dir.mkdir()
         self.file = open(self.partial, "w")  # noqa: SIM115 (closed by finish / discard)

@@ -4,13 +4,12 @@ writes the trials that finished, marked interrupted."""
 
 from __future__ import annotations
 
-import contextlib
-import signal
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 from advdex_common.cli import progress
+from advdex_common.signals import interrupt_on_signals
 from advdex_eval.runner.plan import Trial
 from advdex_eval.runner.results import ResultsDir, summarize
 from advdex_eval.runner.workers import WorkerConfig, run_pool
@@ -23,18 +22,6 @@ class Outcome:
     interrupted: bool
 
 
-@contextlib.contextmanager
-def _terminate_as_interrupt():
-    def interrupt(signum, frame):
-        raise KeyboardInterrupt
-
-    previous = signal.signal(signal.SIGTERM, interrupt)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-
-
 def evaluate(trials: list[Trial], run: dict, tasks: list[str], config: WorkerConfig, out: Path, *, workers: int,
              timeout_s: float, plan_size: int, shard: str | None = None, overwrite: bool = False,
              quiet: bool = False) -> Outcome:  # fmt: skip
@@ -45,7 +32,7 @@ def evaluate(trials: list[Trial], run: dict, tasks: list[str], config: WorkerCon
     config = replace(config, video_dir=str(results.video_dir) if results.video_dir else None)
     start, interrupted = time.perf_counter(), False
     try:
-        with _terminate_as_interrupt():
+        with interrupt_on_signals():
             records = run_pool(trials, config, workers, timeout_s)
             try:
                 for _ in progress(trials, "trials", quiet=quiet):

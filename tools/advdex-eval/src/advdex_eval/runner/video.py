@@ -4,11 +4,11 @@ sibling that is renamed."""
 
 from __future__ import annotations
 
-import os
-import secrets
 from pathlib import Path
 
 import numpy as np
+
+from advdex_common.files import write_atomic
 
 
 class Camera:
@@ -57,14 +57,12 @@ def write_video(frames: list[np.ndarray], stem: Path, fps: float) -> Path:
     video = np.pad(video, ((0, 0), (0, video.shape[1] % 2), (0, video.shape[2] % 2), (0, 0)), mode="edge")
     mp4 = mp4_available()
     target = stem.with_name(stem.name + (".mp4" if mp4 else ".gif"))
-    tmp = target.with_name(f".{target.stem}.tmp-{os.getpid()}-{secrets.token_hex(4)}{target.suffix}")
-    try:
+
+    def write(tmp: Path) -> None:
         if mp4:
             iio.imwrite(tmp, video, plugin="FFMPEG", fps=fps, codec="libx264", quality=7,
                         macro_block_size=1, ffmpeg_log_level="error")  # fmt: skip
         else:
             iio.imwrite(tmp, video, extension=".gif", duration=1000.0 / fps, loop=0)
-        os.replace(tmp, target)
-    finally:
-        tmp.unlink(missing_ok=True)
-    return target
+
+    return write_atomic(target, write, keep_suffix=True)

@@ -6,7 +6,6 @@ the worker is replaced and the run goes on."""
 from __future__ import annotations
 
 import contextlib
-import importlib
 import multiprocessing as mp
 import os
 import signal
@@ -18,16 +17,17 @@ from collections import deque
 from collections.abc import Iterator
 from dataclasses import dataclass
 from multiprocessing.connection import wait
-from pathlib import Path
 from typing import Any
 
 from advdex_common.errors import InputError
 from advdex_common.signals import die_with_parent
 from advdex_common.threads import thread_share
-from advdex_eval.runner.execute import error_record, run_trial
+from advdex_eval.runner.execute import error_record
+from advdex_eval.runner.local import EnvCache, build_watcher, run_one
 from advdex_eval.runner.perturb import Perturbation
 from advdex_eval.runner.plan import Trial
 from advdex_eval.runner.registry import PolicyContext, PolicySpec, build_policy
+from advdex_eval.sim.rates import PHYSICS_HZ
 
 STARTUP_TIMEOUT_S = 300.0  # to import torch and load the policy
 # Ctrl-C and a scheduler's SIGTERM reach the whole process group: the parent handles them and stops the workers
@@ -44,7 +44,7 @@ class WorkerConfig:
     variant: str = "default"
     image_size: int = 96
     control_hz: float = 10.0
-    physics_hz: float = 500.0
+    physics_hz: float = PHYSICS_HZ
     replan: int = 8
     time_limit_s: float | None = None  # shortens the tasks' limits (tests, smoke runs)
     video: int = 0  # record the first N trials of each task
@@ -55,87 +55,9 @@ class WorkerConfig:
     perturb: Perturbation = Perturbation()  # perturbed execution (demos' --perturb; scale 0: none; runner.perturb)
     # "module:callable" built once per worker as callable(config): an object with begin(trial), __call__(env)
     # (after the reset and every control step), finish(record) -> fields added to the record, close();
-    # advdex_eval.demos records demonstrations with it. ``watch_argument`` is its settings (picklable).
+    # advdex_eval.demo_recorder records demonstrations with it. ``watch_argument`` is its settings (picklable).
     watch: str | None = None
     watch_argument: Any = None
-
-
-class _Envs:
-    """The worker's environment: one at a time, rebuilt when the task changes."""
-
-    def __init__(self, config: WorkerConfig, render: bool):
-        module, _, name = config.env_target.partition(":")
-        self.factory = getattr(importlib.import_module(module), name)
-        self.config, self.render = config, render
-        self.task, self.env = None, None
-
-    def get(self, task: str):
-        if task != self.task:
-            self.close()
-            c = self.config
-            self.env = self.factory(task, embodiment=c.embodiment, variant=c.variant, image_size=c.image_size,
-                                    control_hz=c.control_hz, physics_hz=c.physics_hz, render=self.render)  # fmt: skip
-            self.task = task
-        return self.env
-
-    def close(self) -> None:
-        if self.env is not None:
-            self.env.close()
-        self.task, self.env = None, None
-
-
-def _one_line(err: BaseException) -> str:
-    return f"{type(err).__name__}: {' '.join(str(err).split())}"
-
-
-class _Recorder:
-    """One trial's video frames; a rendering failure stops the recording, not the trial."""
-
-    def __init__(self, camera):
-        self.camera, self.frames, self.error = camera, [], None
-
-    def __call__(self, env) -> None:
-        if self.error is None:
-            try:
-                self.frames.append(self.camera(env))
-            except Exception as err:
-                self.error = _one_line(err)
-
-
-def _run(envs: _Envs, policy, trial: Trial, config: WorkerConfig, camera, watcher=None) -> dict:
-    start = time.perf_counter()
-    recorder = _Recorder(camera) if camera is not None and trial.number < config.video else None
-    watch = recorder
-    if watcher is not None:
-        watcher.begin(trial)
-        watch = watcher if recorder is None else (lambda env: (recorder(env), watcher(env)))
-    try:
-        record = run_trial(envs.get(trial.spec.task), policy, trial, replan=config.replan,
-                           time_limit_s=config.time_limit_s, watch=watch, perturb=config.perturb)  # fmt: skip
-        if watcher is not None:
-            record |= watcher.finish(record)
-    except Exception as err:
-        envs.close()  # its state is unknown after an exception
-        return error_record(trial, _one_line(err), round(time.perf_counter() - start, 3))
-    if recorder is not None:
-        from advdex_eval.runner.video import write_video
-
-        stem = Path(config.video_dir) / f"{trial.spec.task}-{trial.number:02d}-r{trial.spec.region}"
-        try:
-            if recorder.error:
-                raise RuntimeError(recorder.error)
-            record["video"] = f"videos/{write_video(recorder.frames, stem, config.control_hz).name}"
-        except Exception as err:
-            record["video_error"] = recorder.error or _one_line(err)
-    return record
-
-
-def build_watcher(config: WorkerConfig):
-    """The worker's watcher (``config.watch``), or None."""
-    if config.watch is None:
-        return None
-    module, _, name = config.watch.partition(":")
-    return getattr(importlib.import_module(module), name)(config)
 
 
 def worker_main(conn, config: WorkerConfig) -> None:
@@ -148,7 +70,7 @@ def worker_main(conn, config: WorkerConfig) -> None:
         policy = build_policy(config.policy, config.context)
         if "torch" in sys.modules:
             sys.modules["torch"].set_num_threads(config.threads)
-        envs = _Envs(config, render=getattr(policy, "needs_image", True))
+        envs = EnvCache(config, render=getattr(policy, "needs_image", True))
         watcher = build_watcher(config)
         camera = None
         if config.video and config.video_dir is not None:
@@ -170,7 +92,7 @@ def worker_main(conn, config: WorkerConfig) -> None:
                 return
             if trial is None:
                 return
-            conn.send(("result", trial.index, _run(envs, policy, trial, config, camera, watcher)))
+            conn.send(("result", trial.index, run_one(envs, policy, trial, config, camera, watcher)))
     finally:
         envs.close()
         if watcher is not None:

@@ -6,7 +6,6 @@ from advdex_eval.sim.hand_model import HandModel
 from advdex_eval.sim.limits import PANDA, ArmLimits, Clipping, MotionLimits
 from advdex_eval.sim.mjcf import (
     IMPRATIO,
-    TIMESTEP,
     WELD_SOLIMP,
     WELD_SOLREF,
     WRIST_JOINT,
@@ -16,6 +15,7 @@ from advdex_eval.sim.mjcf import (
     hand_options,
     hand_spec,
 )
+from advdex_eval.sim.rates import PHYSICS_HZ, TIMESTEP, check_control_hz, substeps
 from advdex_eval.sim.style import SKIN_TONES
 from advdex_eval.sim.trees import EMBODIMENTS, hand_description, mirror_tree
 
@@ -23,6 +23,7 @@ __all__ = [
     "EMBODIMENTS",
     "IMPRATIO",
     "PANDA",
+    "PHYSICS_HZ",
     "SKIN_TONES",
     "TIMESTEP",
     "WELD_SOLIMP",
@@ -34,9 +35,11 @@ __all__ = [
     "Clipping",
     "HandModel",
     "MotionLimits",
+    "check_control_hz",
     "hand_description",
     "hand_mjcf",
     "hand_options",
     "hand_spec",
     "mirror_tree",
+    "substeps",
 ]

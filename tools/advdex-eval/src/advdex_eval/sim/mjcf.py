@@ -16,13 +16,13 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from advdex_common.description import Geom, Joint, KinematicTree, Link
+from advdex_eval.sim.rates import TIMESTEP
 from advdex_eval.sim.style import FINGERTIP_CONTACT, Style, style
 from advdex_eval.sim.trees import hand_description
 
 WRIST_TARGET = "wrist_target"  # mocap body the wrist is welded to
 WRIST_JOINT = "wrist_free"  # the root body's free joint
 WRIST_WELD = "wrist_weld"
-TIMESTEP = 0.002  # s: physics at 500 Hz, 50 steps per 10 Hz control step
 # Friction: elliptic cones, their friction constraints 10 times as stiff as the normal ones (impratio). Under the
 # default pyramidal cones and impratio 1 the soft contacts crept: a tapered object slid down out of a pinch whose
 # pads' friction (1.5) is well over its sides' slope (0.51); docs/planner.md, "Success"
