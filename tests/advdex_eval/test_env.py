@@ -26,7 +26,7 @@ from advdex_eval.runner.plan import Trial
 from advdex_eval.sim import EMBODIMENTS, PANDA
 from advdex_eval.sim.render import rendering_error
 from advdex_eval.tasks import TrialSpec, protocol
-from advdex_eval.tasks.base import home_native
+from advdex_eval.tasks.scene import home_native
 
 
 def needs_rendering():

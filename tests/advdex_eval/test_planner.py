@@ -17,16 +17,16 @@ from advdex_common.embodiments import mano, mapped
 from advdex_common.errors import InputError
 from advdex_eval.env import TaskEnv
 from advdex_eval.planner import ScriptedPolicy, plans
-from advdex_eval.planner.grip import _Posable, _reach, _solver_sources, _spheres, grip, solve_grip
+from advdex_eval.planner.grip import Posable, geom_reach, geom_spheres, grip, solve_grip, solver_sources
 from advdex_eval.planner.skills import HAND_ROOM, Planner, round_outline
-from advdex_eval.planner.wrap import _polar, _Surface, wrap
+from advdex_eval.planner.wrap import HandSurface, polar, wrap
 from advdex_eval.runner.execute import run_trial
 from advdex_eval.runner.plan import Trial
 from advdex_eval.runner.registry import PolicyContext, resolve_policy
 from advdex_eval.sim import hand_model, mjcf
 from advdex_eval.tasks import protocol
-from advdex_eval.tasks.base import hand_bodies
 from advdex_eval.tasks.objects import CATALOGUE
+from advdex_eval.tasks.state import hand_bodies
 
 EMBODIMENTS = ("gripper", "dexh13", "mano")
 
@@ -37,7 +37,7 @@ def test_the_grip_opens_about_a_fixed_centre_and_axis(embodiment):
     assert np.all(np.diff(g.apertures) >= -1e-3), "wider apertures come later"
     assert g.apertures[0] < 0.03 and g.max_aperture >= 0.075  # closes on a 3 cm object, opens over a 7 cm one
     assert abs(g.axis @ g.approach) < 1e-9 and np.isclose(np.linalg.norm(g.axis), 1.0)
-    hand = _Posable(embodiment)
+    hand = Posable(embodiment)
     for aperture in (0.03, 0.06):
         thumb, fingers = hand.tips(g.posture(aperture))
         assert np.linalg.norm(fingers - thumb) == pytest.approx(aperture, abs=0.006)
@@ -66,7 +66,7 @@ def test_the_grip_is_cached_as_solved(tmp_path, monkeypatch):
 
 def test_the_grip_cache_is_keyed_by_the_code_the_solve_runs():
     # a grip solved by older rotations code (0.002 rad away) changed 3 of 20 human box_doll trials
-    sources = set(_solver_sources())
+    sources = set(solver_sources())
     for module in (rotations, jaas, mano, mapped, hand_model, mjcf):
         assert Path(module.__file__) in sources, module.__name__
 
@@ -79,7 +79,7 @@ def test_the_opposed_thumb_stands_on_the_grip_axis_the_fingers_open(embodiment):
     assert jaas.joint_index("thumb.cmc") == 0 and jaas.joint_index("thumb.ip") == 2
     assert np.array_equal(opposed[9:], g.open_fingers[9:])
     assert np.array_equal(opposed[thumb_slots], g.fingers[-1][thumb_slots])
-    hand = _Posable(embodiment)
+    hand = Posable(embodiment)
     thumb, _ = hand.tips(opposed)
     off_axis = (thumb - g.centre) - ((thumb - g.centre) @ g.axis) * g.axis
     assert np.linalg.norm(off_axis) < 0.01  # flat, the human thumb stands 15 cm off to the side
@@ -147,16 +147,16 @@ def test_a_side_grasp_comes_in_level_with_the_thumb_side_up(embodiment):
 def test_the_human_hand_wraps_a_cylinder_against_its_palm_the_thumb_opposite_the_fingers():
     w = wrap("mano")
     assert w.closes.all() and w.holds(0.03) and not w.holds(0.06)  # solved for radii of 1-5 cm
-    hand = _Posable("mano")
-    surface = _Surface(hand)
+    hand = Posable("mano")
+    surface = HandSurface(hand)
     for radius in (0.02, 0.03):  # a bottle's (a wider cylinder is wrapped less far round)
         k = w.nearest(radius)
         hand.tips(w.posture(radius))
         centre, axis = w.centres[k], w.axes[k]
         assert abs(axis[1]) < 1e-9 and axis[2] > 0.9  # in the palm's plane, toward the thumb's side
         points, radii = surface.points()
-        assert np.min(_polar(points, centre, axis)[0] - radius - radii) > -0.002  # nothing inside it
-        rho, angle, _ = _polar(hand.data.site_xpos[list(surface.tips.values())], centre, axis)
+        assert np.min(polar(points, centre, axis)[0] - radius - radii) > -0.002  # nothing inside it
+        rho, angle, _ = polar(hand.data.site_xpos[list(surface.tips.values())], centre, axis)
         gaps = rho - radius - np.array(list(surface.tip_radius.values()))
         thumb = list(surface.tips).index("thumb")
         assert abs(gaps[thumb]) < 0.005 and np.degrees(angle[thumb]) == pytest.approx(-22, abs=10)
@@ -240,14 +240,14 @@ def test_packing_turns_a_doll_that_does_not_fit_as_it_lies_and_leaves_a_block():
 def test_the_spheres_cover_each_collision_geom_within_a_few_millimetres(embodiment):
     # points drawn inside each geom lie in its spheres; along any direction they reach at most 5 mm past it (a
     # cylinder's stand out past its flat ends: only the cover is checked)
-    g, hand, rng = grip(embodiment), _Posable(embodiment), np.random.default_rng(0)
+    g, hand, rng = grip(embodiment), Posable(embodiment), np.random.default_rng(0)
     model, data = hand.model, hand.data
     for k in (0, len(g.apertures) - 1):
         hand.tips(g.fingers[k])
-        assert np.array_equal(_spheres(hand, model.geom_bodyid != hand.hand.root), g.spheres[k])
+        assert np.array_equal(geom_spheres(hand, model.geom_bodyid != hand.hand.root), g.spheres[k])
         for geom in np.where((model.geom_contype | model.geom_conaffinity).astype(bool))[0]:
             one = np.arange(model.ngeom) == geom
-            spheres, size, kind = _spheres(hand, one), model.geom_size[geom], model.geom_type[geom]
+            spheres, size, kind = geom_spheres(hand, one), model.geom_size[geom], model.geom_type[geom]
             if kind == mujoco.mjtGeom.mjGEOM_BOX:
                 local = rng.uniform(-size, size, (300, 3))
             else:  # a ball of the geom's radius round a point of its axis
@@ -263,7 +263,7 @@ def test_the_spheres_cover_each_collision_geom_within_a_few_millimetres(embodime
             if kind != mujoco.mjtGeom.mjGEOM_CYLINDER:
                 for direction in rng.normal(size=(20, 3)):
                     direction /= np.linalg.norm(direction)
-                    loose = (spheres[:, :3] @ direction + spheres[:, 3]).max() - _reach(hand, direction, one)
+                    loose = (spheres[:, :3] @ direction + spheres[:, 3]).max() - geom_reach(hand, direction, one)
                     assert -1e-12 <= loose < 0.005, model.geom(geom).name
 
 

@@ -23,20 +23,12 @@ from advdex_eval.sim import EMBODIMENTS, IMPRATIO, HandModel, hand_description
 from advdex_eval.sim.render import QUALITY
 from advdex_eval.tasks import HUMAN_ONLY_TASKS, SEEN_TASKS, TASKS, VARIANTS, TrialSpec, get_task, protocol
 from advdex_eval.tasks import objects as catalogue
-from advdex_eval.tasks.base import (
-    HAND_PREFIX,
-    HOME_POSITION,
-    TABLE,
-    body_id,
-    euler_quat,
-    hand_bodies,
-    home_native,
-    pose,
-    set_pose,
-    support,
-)
+from advdex_eval.tasks.geometry import euler_quat
 from advdex_eval.tasks.press_button import JOINT
+from advdex_eval.tasks.regions import TABLE
+from advdex_eval.tasks.scene import HAND_PREFIX, HOME_POSITION, home_native
 from advdex_eval.tasks.stack_bottle import REST_S
+from advdex_eval.tasks.state import body_id, hand_bodies, pose, set_pose, support
 
 
 @functools.cache

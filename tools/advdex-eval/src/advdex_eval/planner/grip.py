@@ -19,7 +19,7 @@ from advdex_common import jaas
 from advdex_common.cli import note
 from advdex_common.embodiments import shipped_mapping
 from advdex_common.embodiments.base import wrist_to_jaas
-from advdex_common.files import write_atomic
+from advdex_common.files import write_npz
 from advdex_common.kinematics import JOINT_RANGES
 from advdex_eval.sim import HandModel, hand_spec
 
@@ -116,15 +116,15 @@ class Grip:
 # the distal joint with the middle one); the thumb's nine slots are free.
 FINGER_LEVELS = (("mcp.z",), ("pip.z", "dip.z"))
 THUMB_SLOTS = tuple(f"thumb.{joint}.{axis}" for joint in ("cmc", "mcp", "ip") for axis in "xyz")
-# m from the palm's underside to the grip centre, so that an object as wide as the grip clears the palm (a deeper
-# grip holds taller and rounder objects lower; 0.065 opened the human hand but held worse: 4/20)
+# m from the palm's underside to the grip centre, so that an object as wide as the grip clears the palm (deeper
+# grips held worse; docs/planner.md, "Constants")
 CLEARANCE = 0.05
 # The solve starts from two thumb postures, the lower cost kept: alongside the palm, and flexed across it
 THUMB_OPPOSED = {"thumb.cmc.y": -0.3, "thumb.cmc.z": 1.3, "thumb.mcp.y": -1.3, "thumb.ip.y": -1.0}
 THUMB_SEED = {"thumb.cmc.z": 0.5, "thumb.mcp.y": -0.5, "thumb.mcp.z": 0.2, "thumb.ip.y": -0.3, "thumb.ip.z": 0.2}
 
 
-def _synergy() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def pinch_synergy() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(matrix (45, V) from the V synergy values to the finger slots, lower (V,), upper (V,), seed (V,))."""
     columns, lower, upper, seed = [], [], [], []
     for level in FINGER_LEVELS:
@@ -145,7 +145,7 @@ def _synergy() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     return np.stack(columns, axis=1), np.array(lower), np.array(upper), np.array(seed)
 
 
-class _Posable:
+class Posable:
     """A bare hand with its canonical wrist frame at the world origin, posed from JAAS finger slots for forward
     kinematics (through the embodiment's own from_jaas, joint limits included)."""
 
@@ -169,14 +169,14 @@ class _Posable:
         return tuple(self.data.site_xpos[ids].mean(axis=0) for ids in self.sides)
 
 
-def _palm_depth(hand: _Posable, direction: np.ndarray = PALM_NORMAL) -> float:
+def palm_depth(hand: Posable, direction: np.ndarray = PALM_NORMAL) -> float:
     """How far the root body's (the palm's) collision geoms reach along ``direction`` at rest, from the
     canonical wrist: what a grip centre must clear to hold an object under the palm."""
     hand.tips(np.zeros(45))
-    return max(0.0, _reach(hand, direction, hand.model.geom_bodyid == hand.hand.root))
+    return max(0.0, geom_reach(hand, direction, hand.model.geom_bodyid == hand.hand.root))
 
 
-def _reach(hand: _Posable, direction: np.ndarray, geoms: np.ndarray | bool = True) -> float:
+def geom_reach(hand: Posable, direction: np.ndarray, geoms: np.ndarray | bool = True) -> float:
     """How far the collision geoms (of those flagged in ``geoms``) reach along ``direction`` from the canonical
     wrist, in the posture the hand was last put in."""
     model, data = hand.model, hand.data
@@ -198,7 +198,7 @@ def _reach(hand: _Posable, direction: np.ndarray, geoms: np.ndarray | bool = Tru
     return depth
 
 
-def _spheres(hand: _Posable, geoms: np.ndarray | bool = True) -> np.ndarray:
+def geom_spheres(hand: Posable, geoms: np.ndarray | bool = True) -> np.ndarray:
     """(S, 4) spheres (centre, radius) covering the collision geoms (of those flagged in ``geoms``) in the posture
     the hand was last put in, from the canonical wrist: a capsule or cylinder as spheres along its axis at most
     half its radius apart, reaching its surface between them (a cylinder's stand out past its flat ends by its
@@ -227,8 +227,8 @@ def _spheres(hand: _Posable, geoms: np.ndarray | bool = True) -> np.ndarray:
 
 def squeeze(model: mujoco.MjModel) -> float:
     """How far past contact a grip closes: inversely to the finger servos' mean stiffness (kp), within
-    [0.04, 0.07] m (measured with the DexH13, kp 3: 16/20 held at 0.04 against 10/20 at 0.07; the human hand,
-    kp 3 as well, gets 0.04; the gripper's 40 N saturate either way)."""
+    [0.04, 0.07] m: softer servos need a deeper squeeze to hold, a stiff one holds worse squeezed deep (the
+    gripper's 40 N saturate either way; docs/planner.md, "Constants")."""
     return float(np.clip(0.12 / model.actuator_gainprm[:, 0].mean(), 0.04, 0.07))
 
 
@@ -251,19 +251,14 @@ def cached_solve(kind: str, embodiment: str, result: type, solve: Callable[[str]
     except (OSError, ValueError, KeyError, TypeError):
         pass
     found = solve(embodiment)
-
-    def write(tmp: Path) -> None:
-        with open(tmp, "wb") as file:
-            np.savez(file, **{k: np.asarray(v) for k, v in asdict(found).items() if k != "embodiment"})
-
     try:
-        write_atomic(path, write)
+        write_npz(path, {k: np.asarray(v) for k, v in asdict(found).items() if k != "embodiment"})
     except OSError as error:
         note(f"the {kind} of {embodiment} could not be cached ({error}); it is solved again in every process")
     return found
 
 
-def _solver_sources() -> list[Path]:
+def solver_sources() -> list[Path]:
     """The code a solve may run: the planner's solves (this module, ``wrap.py``), the simulator package, and
     advdex-common's top-level modules (JAAS, rotations, kinematics among them) and embodiments (a change in them
     can move the solved postures, and a trial with them)."""
@@ -276,7 +271,7 @@ def _solver_sources() -> list[Path]:
 def _cache_path(kind: str, embodiment: str) -> Path:
     root = os.environ.get("ADVDEX_CACHE") or Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "advdex"
     digest = hashlib.sha256(hand_spec(embodiment).to_xml().encode())
-    for source in _solver_sources():
+    for source in solver_sources():
         digest.update(source.read_bytes())
     if embodiment != "mano":
         digest.update(shipped_mapping(embodiment).read_bytes())
@@ -287,9 +282,9 @@ def solve_grip(embodiment: str) -> Grip:
     """The embodiment's grip, solved (deterministic): the thumb's side opposes the fingers'
     side across the palm, the axis parallel to the palm, the centre straight under it and deep enough that an
     object as wide as the grip clears the palm."""
-    hand = _Posable(embodiment)
-    matrix, lower, upper, seed = _synergy()
-    palm = _palm_depth(hand)
+    hand = Posable(embodiment)
+    matrix, lower, upper, seed = pinch_synergy()
+    palm = palm_depth(hand)
 
     def solve(width: float, start: np.ndarray, keep: tuple | None, depth: float):
         def residuals(v):
@@ -323,10 +318,10 @@ def solve_grip(embodiment: str) -> Grip:
         t, f = hand.tips(matrix @ v)
         postures.append(matrix @ v)
         midpoints.append((t + f) / 2)
-        depths.append(_reach(hand, approach) - midpoints[-1] @ approach)
-        spheres.append(_spheres(hand, hand.model.geom_bodyid != hand.hand.root))
+        depths.append(geom_reach(hand, approach) - midpoints[-1] @ approach)
+        spheres.append(geom_spheres(hand, hand.model.geom_bodyid != hand.hand.root))
         reached.append(round(float(np.linalg.norm(f - t)), 6))  # float32 joints: 0.08 is 0.0799999982
-    reach = float(centre @ approach) - _palm_depth(hand, approach)
+    reach = float(centre @ approach) - palm_depth(hand, approach)
     solved = [np.array(values[::-1]) for values in (reached, postures, midpoints, depths, spheres)]
     return Grip(embodiment, solved[0], solved[1], centre, axis, approach, np.zeros(45), reach, squeeze(hand.model),
                 *solved[2:])  # fmt: skip

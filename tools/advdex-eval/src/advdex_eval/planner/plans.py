@@ -11,9 +11,9 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from advdex_eval.planner.skills import CARRY_SPEED, Planner, Rows, rotation_about
-from advdex_eval.tasks.base import body_id, pose, support
 from advdex_eval.tasks.grasp_single import in_receptacle
 from advdex_eval.tasks.objects import LEAD_IN_LENGTH, STICK_HANDLE, STICK_SHAFT
+from advdex_eval.tasks.state import body_id, pose, support
 
 UP = np.array([0.0, 0.0, 1.0])
 TALL = 0.08  # m: objects taller than this are grasped near their top, from above
@@ -264,7 +264,7 @@ def tool_use(p: Planner, info: dict) -> Rows:
     sign = 1.0 if direction[1] >= 0 else -1.0  # the bar leaves at the end sign * y
     yaw = np.arctan2(direction[1], direction[0]) + np.pi  # the grip's axis from the thumb in front to the fingers
     thickness = 2 * STICK_HANDLE.size[1]
-    closed = thickness - p.grip.squeeze  # 0.5 and 1.5 times: human hand 12 and 4/20, DexH13 10 and 5/20
+    closed = thickness - p.grip.squeeze  # the grip's own squeeze: half or 1.5 times it held worse
     opened = p.opening(thickness)
     # the handle's middle, or higher where the fingers reach further past the grip's centre: clear of the table
     depth = max(p.grip.depth_at(opened), p.grip.depth_at(closed))
@@ -272,7 +272,7 @@ def tool_use(p: Planner, info: dict) -> Rows:
     # the wrist where the tips' midpoint is on the handle's middle at an aperture of its thickness, from above it
     # on, then close with the wrist still (the DexH13's fingers close, its thumb stays: placed for the squeeze's
     # aperture, the closing grip pushed the stick 2.5 cm and turned it 20 degrees; placed for the tips' surfaces
-    # to come clear of it, its fingers pushed it onto the thumb and turned it 30: DexH13 0/20)
+    # to come clear of it, its fingers pushed it onto the thumb and turned it 30)
     at = p.hand_at([*handle[:2], height], yaw, thickness)
     opened = p.grip.posture(opened)
     yield p.go(at.but(position=at.position + [0, 0, 0.07] + p.jitter(), fingers=opened))
@@ -280,9 +280,9 @@ def tool_use(p: Planner, info: dict) -> Rows:
     yield p.go(at.but(fingers=p.grip.posture(closed)), 0.6)
     yield p.hold(0.3)
     # carry it clear of the table where the grip presses it onto the table (the table bears over PRESSED times
-    # its weight: the DexH13's thumb on the handle's top, 19-25 N; slid, the small moves lining it up bent the
-    # fingers without moving it, 13/20; carried 1.2-2 cm up, 20/20); else slide it (the human hand's pinch, 7 N:
-    # carried 0.8 and 1.5 cm up, the shaft's end dropped 5 degrees, 15 and 3/20)
+    # its weight: the DexH13's thumb on the handle's top, 19-25 N; slid, the small moves lining it up bend the
+    # fingers without moving it); else slide it (the human hand's pinch, 7 N: carried, the shaft's end drops);
+    # docs/planner.md, "Constants"
     weight = float(model.body_subtreemass[body_id(model, stick)]) * -float(model.opt.gravity[2])
     lift = STICK_LIFT if support(model, data, stick) > PRESSED * weight else 0.0
     if lift:
@@ -305,7 +305,7 @@ def tool_use(p: Planner, info: dict) -> Rows:
         tip = centre + rotation_about(UP, turn) @ (tip - centre)
         aim = entrance + [0.0, sign * depth, 0.0]
         step = np.array([aim[0] - tip[0], aim[1] - tip[1] if depth < 0 else sign * 0.03, 0.0])
-        if depth == 0:  # into the lead-in and down onto the table as it goes (lowered first, then pushed: 2/20)
+        if depth == 0:  # into the lead-in and down onto the table as it goes (lowered first, then pushed: worse)
             step[2] = -lift
         if depth < 0 and np.linalg.norm(step) < LINED_UP and abs(turn) < np.radians(2):
             continue  # lined up at the entrance

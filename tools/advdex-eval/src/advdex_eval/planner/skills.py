@@ -16,8 +16,9 @@ from advdex_common.embodiments.base import jaas_to_wrist
 from advdex_eval.planner.grip import THUMB, Grip
 from advdex_eval.planner.motion import HandPose, interpolate
 from advdex_eval.planner.wrap import Wrap
-from advdex_eval.tasks.base import pose, read_meta
 from advdex_eval.tasks.objects import CATALOGUE
+from advdex_eval.tasks.scene import read_meta
+from advdex_eval.tasks.state import pose
 
 Rows = Iterator[np.ndarray]
 DOWN = np.array([0.0, 0.0, -1.0])
@@ -30,10 +31,9 @@ PALM_GAP = 0.01  # m the palm keeps above an object's top when grasping
 WRAP_MARGIN = 0.01  # m: an object within this of the grip's widest is wrapped (a power grasp), not pinched
 CARRY_SPEED = 0.15  # m/s, the wrist's mean speed carrying an object
 ROUND = 0.8  # an outline whose narrowest width is over this fraction of its widest is round
-# a pinch of an object that is not round closes this many times the grip's squeeze past its width (the human
-# hand's doll, pinched across its arms: 10/20 at 1x, 18, 17, 19/20 at 1.25, 1.5, 1.75x; a round one at 1.5x: the
-# ball popped out and off the table, grasp_multi 13 -> 7/20); a power grasp keeps 1x (the DexH13's doll, wrapped:
-# 12/20 at 1x, 8, 9, 5/20 harder)
+# a pinch of an object that is not round closes this many times the grip's squeeze past its width: flat sides
+# take a harder squeeze as friction, a round object pops out of one; a power grasp keeps 1x (docs/planner.md,
+# "Constants")
 FLAT_SQUEEZE = 1.5
 SECTION = 0.03  # m: the length of a section of an object tried for a grasp when the whole is too wide
 WIDE_MARGIN = 0.02  # m: a band within this of the grip's widest is compared with its sections
@@ -41,7 +41,7 @@ ELONGATED = 0.10  # m: only an object at least this long is pinched by a section
 OFF_MIDDLE = 0.5  # m of width a section's distance from the middle counts as
 SECTIONS = (None, *(s * d for d in np.arange(0.01, 0.065, 0.01) for s in (-1, 1)))  # offsets from its middle
 WRAP_OPEN = 0.02  # m: a wrap comes in (and lets go) shaped for a cylinder this much wider than the object
-# m a wrap closes past the object's radius (the human hand's bottles: 0.01-0.015 held 40/40, 0.02 30/40)
+# m a wrap closes past the object's radius: within the range that held every bottle (docs/planner.md, "Constants")
 WRAP_SQUEEZE = 0.0125
 OPEN_CLEARANCE = 0.035  # m a pinch opens wider than the object it comes down on
 HAND_ROOM = 0.005  # m a pinch's opened hand keeps from anything beside the object as it comes down onto it
@@ -50,10 +50,8 @@ DRIFT = 0.003  # m: a pinch's wrist moves to where its tips' midpoint touches th
 # human hand's 3.0-3.9 mm under 1.75 cm, 0-2.9 mm over; the gripper's 0)
 FLOOR_CLEARANCE = 0.005  # m the hand's lowest point keeps above the bottom of an object it wraps
 # the share of its pinch closing that the thumb makes in a side pinch (no wrap: the DexH13's bottles). Closed all
-# the way, the thumb, high on the bottle against the index only, and the fingers stacked below it made a couple
-# that tilted the bottle 21 degrees in the grip (elliptic friction cones keep it so: move_bottle / stack_bottle
-# 5 / 8 of 20); at 0.6, 0.7, 0.8 it tilts 8-9 degrees, 20 / 18, 20 / 18, 20 / 16; at 0.5 18 / 14; at 0.3 it
-# does not hold the bottle (0 / 0)
+# the way, the thumb, high on the bottle against the index only, and the fingers stacked below it make a couple
+# that tilts the bottle in the grip; much less and the thumb does not hold it (docs/planner.md, "Constants")
 SIDE_THUMB = 0.7
 
 
@@ -279,7 +277,7 @@ class Planner:
             elif width + WRAP_MARGIN > self.grip.max_aperture if power is None else power:
                 # a power grasp from above: the palm comes down onto the object's top, the fingers open flat;
                 # a round object's is met with the thumb already opposed (closing moves it along the grip's
-                # axis: swept in from the side, it rolled a ball out of the grip, DexH13 17/20 -> 20/20)
+                # axis: swept in from the side, it rolls a ball out of the grip)
                 opened = self.grip.thumb_opposed() if round_ else self.grip.open_fingers
                 centre, yaw, width = self.grasp_of(points, height, side, palm_gap=0.0, around=around)
                 self.yaw = yaw
@@ -306,8 +304,8 @@ class Planner:
                 # from above: the wrist to where the tips' midpoint is on the centre as they touch the object (an
                 # aperture of its width), then the grip closes with the wrist still. The DexH13's fingers close and
                 # its thumb stays (its midpoint drifts 2 cm over its apertures): the wrist moving to the squeeze's
-                # place as the grip closed (about 1 cm on the 7 cm cup) left the cup tilted in the grip
-                # (pour_water 16 -> 19/20). Where that place is under DRIFT off, the hand is there already.
+                # place as the grip closed (about 1 cm on the 7 cm cup) left the cup tilted in the grip. Where
+                # that place is under DRIFT off, the hand is there already.
                 touch, lowered = self.held_at(centre, width), self.held_at(centre, fingers=opened)
                 if np.linalg.norm(touch.position - lowered.position) > DRIFT:
                     yield self.go(touch.but(fingers=opened), 0.3)

@@ -15,7 +15,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from advdex_common import jaas
-from advdex_eval.planner.grip import PALM_NORMAL, _palm_depth, _Posable, _synergy, cached_solve, grip, posture_at
+from advdex_eval.planner.grip import PALM_NORMAL, Posable, cached_solve, grip, palm_depth, pinch_synergy, posture_at
 
 RADII = np.linspace(0.01, 0.05, 9)  # m, the cylinders solved for
 REFERENCE = 0.03  # m: the radius solved first, from several starts; the others follow it one by one
@@ -70,11 +70,11 @@ def wrap(embodiment: str) -> Wrap | None:
     return cached_solve("wrap", embodiment, Wrap, solve_wrap)
 
 
-class _Surface:
+class HandSurface:
     """Points on a posed hand's finger and thumb collision geoms (capsules sampled along their length) and its
     fingertip sites, with their radii, to measure against a cylinder."""
 
-    def __init__(self, hand: _Posable):
+    def __init__(self, hand: Posable):
         model = hand.model
         colliding = (model.geom_contype | model.geom_conaffinity).astype(bool)
         self.hand, self.root = hand, hand.hand.root
@@ -108,7 +108,7 @@ def _cylinder(xc: float, tilt: float, radius: float, palm: float) -> tuple[np.nd
     return xc * X + (palm + radius + GAP) * PALM_NORMAL, axis
 
 
-def _polar(points: np.ndarray, centre: np.ndarray, axis: np.ndarray):
+def polar(points: np.ndarray, centre: np.ndarray, axis: np.ndarray):
     """Distance from the axis, angle about it (0 along the palm toward the wrist, 90 deg at the palm) and height
     along it of ``points``."""
     q = np.atleast_2d(points) - centre
@@ -121,20 +121,20 @@ def solve_wrap(embodiment: str) -> Wrap:
     together, the thumb's nine slots are free) and the cylinder's place and tilt along the palm, no geom inside
     the cylinder, every tip on its surface, the fingertips as far round as they reach, the thumb beside it
     opposite them at the fingers' height."""
-    hand = _Posable(embodiment)
-    surface = _Surface(hand)
-    matrix, lower, upper, seed = _synergy()
-    palm = _palm_depth(hand)
+    hand = Posable(embodiment)
+    surface = HandSurface(hand)
+    matrix, lower, upper, seed = pinch_synergy()
+    palm = palm_depth(hand)
 
     def residuals(x, radius):
         v, xc, tilt = x[:-2], x[-2], x[-1]
         hand.tips(matrix @ v)
         centre, axis = _cylinder(xc, tilt, radius, palm)
         points, radii = surface.points()
-        r = [40 * np.minimum(_polar(points, centre, axis)[0] - radius - radii, 0.0)]
+        r = [40 * np.minimum(polar(points, centre, axis)[0] - radius - radii, 0.0)]
         heights = {}
         for finger, site in surface.tips.items():
-            (rho,), (angle,), (heights[finger],) = _polar(hand.data.site_xpos[site], centre, axis)
+            (rho,), (angle,), (heights[finger],) = polar(hand.data.site_xpos[site], centre, axis)
             touch = 10 * (rho - radius - surface.tip_radius[finger])
             if finger == "thumb":
                 low, high = THUMB_ANGLES
@@ -165,12 +165,12 @@ def solve_wrap(embodiment: str) -> Wrap:
     for k, radius in enumerate(RADII):
         x = solved[k]
         centre, axis = _cylinder(x[-2], x[-1], radius, palm)
-        palm_low = -_palm_depth(hand, -axis) - centre @ axis  # the palm's lowest reach (poses the hand at rest)
+        palm_low = -palm_depth(hand, -axis) - centre @ axis  # the palm's lowest reach (poses the hand at rest)
         fingers.append(matrix @ x[:-2])
         hand.tips(fingers[-1])
         points, radii = surface.points()
         lowest.append(min(palm_low, float(np.min((points - centre) @ axis - radii))))
-        rho, _, height = _polar(hand.data.site_xpos[list(surface.tips.values())], centre, axis)
+        rho, _, height = polar(hand.data.site_xpos[list(surface.tips.values())], centre, axis)
         touches = rho[thumb] - radius - surface.tip_radius["thumb"] < TOUCH
         closes.append(bool(touches and height[thumb] <= np.delete(height, thumb).max() + THUMB_REACH + TOUCH))
         centres.append(centre), axes.append(axis)

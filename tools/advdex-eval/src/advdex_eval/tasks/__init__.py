@@ -9,7 +9,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from advdex_common.errors import InputError
-from advdex_eval.tasks.base import N_REGIONS, VARIANTS
 from advdex_eval.tasks.box_doll import BoxDoll
 from advdex_eval.tasks.grasp_multi import GraspMulti
 from advdex_eval.tasks.grasp_single import GraspSingle
@@ -17,6 +16,8 @@ from advdex_eval.tasks.move_bottle import MoveBottle
 from advdex_eval.tasks.pour_water import PourWater
 from advdex_eval.tasks.press_button import PressButton
 from advdex_eval.tasks.push_cube import PushCube
+from advdex_eval.tasks.regions import N_REGIONS
+from advdex_eval.tasks.scene import VARIANTS
 from advdex_eval.tasks.stack_bottle import StackBottle
 from advdex_eval.tasks.task import Task
 from advdex_eval.tasks.tool_use import ToolUse

@@ -3,8 +3,8 @@
 
 from __future__ import annotations
 
-from advdex_eval.tasks.grasp_single import in_receptacle, receptacle
 from advdex_eval.tasks.objects import DOLL, TOY_BOX, TOY_BOX_HEIGHT, TOY_BOX_INNER
+from advdex_eval.tasks.state import in_receptacle, receptacle
 from advdex_eval.tasks.task import Task
 
 

@@ -3,9 +3,9 @@ Grasp"). Success: all of them inside and let go of; the order is not checked."""
 
 from __future__ import annotations
 
-from advdex_eval.tasks.base import VARIANTS
-from advdex_eval.tasks.grasp_single import in_receptacle, receptacle
 from advdex_eval.tasks.objects import BASKET, BASKET_HEIGHT, BASKET_INNER, CATALOGUE, GRASP_SETS
+from advdex_eval.tasks.scene import VARIANTS
+from advdex_eval.tasks.state import in_receptacle, receptacle
 from advdex_eval.tasks.task import Task
 
 

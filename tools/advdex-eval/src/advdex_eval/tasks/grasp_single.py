@@ -3,26 +3,10 @@ its "Unseen Objects" / "Unseen Environment" columns as variants)."""
 
 from __future__ import annotations
 
-from advdex_eval.tasks.base import VARIANTS, held, in_tray, pose
 from advdex_eval.tasks.objects import BOX, BOX_HEIGHT, BOX_INNER, CATALOGUE, GRASP_SETS
+from advdex_eval.tasks.scene import VARIANTS
+from advdex_eval.tasks.state import in_receptacle, receptacle
 from advdex_eval.tasks.task import Task
-
-
-def receptacle(thing, position: list[float], inner: tuple[float, float], height: float) -> dict:
-    """The info entry of an open box: its body, position, label, inner half extents and wall height."""
-    return {"body": thing.key, "pos": position, "label": thing.label, "inner": list(inner), "height": height}
-
-
-def in_receptacle(model, data, name: str, label: str, receptacle: dict) -> tuple[bool, str | None]:
-    """Whether object ``name`` (its centre of mass) is inside an open box of the info's ``receptacle`` and let
-    go of; else why not."""
-    box = pose(model, data, receptacle["body"])
-    inside, where = in_tray(data.xipos[model.body(name).id], box, receptacle["inner"], receptacle["height"])
-    if not inside:
-        return False, f"the {label} is not in the {receptacle['label']}: {where}"
-    if held(model, data, name):
-        return False, f"the {label} is in the {receptacle['label']} but still held"
-    return True, None
 
 
 class GraspSingle(Task):

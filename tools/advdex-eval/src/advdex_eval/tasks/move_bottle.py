@@ -5,9 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from advdex_eval.tasks.base import body_id, held, set_pose
 from advdex_eval.tasks.objects import AREA, AREA_HALF, BOTTLE
-from advdex_eval.tasks.stack_bottle import upright
+from advdex_eval.tasks.state import body_id, held, set_pose, upright
 from advdex_eval.tasks.task import Task
 
 MIN_MOVE = 0.12  # the area's centre is at least this far from the bottle's start

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import trimesh
 
-from advdex_eval.tasks.base import Part, Thing, euler_quat, ring, tray
+from advdex_eval.tasks.geometry import Part, Thing, euler_quat, ring, tray
 
 ALONG_X = euler_quat(ry=np.pi / 2)  # turns a part's z axis onto x
 

@@ -9,8 +9,8 @@ import math
 import mujoco
 import numpy as np
 
-from advdex_eval.tasks.base import body_id
 from advdex_eval.tasks.objects import BALL, BALL_RADIUS, BOWL, BOWL_HEIGHT, BOWL_INNER, CUP, CUP_INNER, N_BALLS
+from advdex_eval.tasks.state import body_id
 from advdex_eval.tasks.task import Task
 
 BALLS = tuple(f"ball_{k:02d}" for k in range(N_BALLS))

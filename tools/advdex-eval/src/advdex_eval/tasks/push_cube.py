@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from advdex_eval.tasks.base import body_id, set_pose
 from advdex_eval.tasks.objects import CUBE, TARGET, TARGET_RADIUS
+from advdex_eval.tasks.state import body_id, set_pose
 from advdex_eval.tasks.task import Task
 
 REACH, LIFT = 0.03, 0.01  # m

@@ -5,18 +5,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from advdex_eval.tasks.base import body_id, held, pose, speed, tilt, touching
 from advdex_eval.tasks.objects import BOTTLE, RACK, RACK_INNER, RACK_TOP
+from advdex_eval.tasks.state import body_id, held, pose, speed, touching, upright
 from advdex_eval.tasks.task import Task
 
-MAX_TILT, REST_S, STILL = 15.0, 1.0, 0.05  # degrees, s, m/s
-
-
-def upright(model, data, name: str, label: str) -> tuple[bool, str | None]:
-    angle = tilt(model, data, name)
-    return (
-        (True, None) if angle < MAX_TILT else (False, f"the {label} is tilted {angle:.0f} degrees (max {MAX_TILT:.0f})")
-    )
+REST_S, STILL = 1.0, 0.05  # s, m/s
 
 
 class StackBottle(Task):

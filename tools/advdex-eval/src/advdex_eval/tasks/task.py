@@ -7,20 +7,11 @@ import mujoco
 import numpy as np
 
 from advdex_common.errors import InputError
-from advdex_eval.tasks.base import (
-    ENV_VARIANTS,
-    HOME_KEY,
-    N_REGIONS,
-    SETTLE_S,
-    WORKSPACE,
-    Layout,
-    Scene,
-    Thing,
-    read_meta,
-    set_pose,
-    yaw_quat,
-)
+from advdex_eval.tasks.geometry import Thing, yaw_quat
 from advdex_eval.tasks.objects import CATALOGUE, DISTRACTORS
+from advdex_eval.tasks.regions import N_REGIONS, WORKSPACE, Layout
+from advdex_eval.tasks.scene import ENV_VARIANTS, HOME_KEY, SETTLE_S, Scene, read_meta
+from advdex_eval.tasks.state import set_pose
 
 
 class Task:

@@ -6,8 +6,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from advdex_eval.tasks.base import WORKSPACE, body_id, region_bounds, set_pose, yaw_quat
+from advdex_eval.tasks.geometry import yaw_quat
 from advdex_eval.tasks.objects import BAR, BAR_HALF, STICK, TUNNEL, TUNNEL_HALF_LENGTH
+from advdex_eval.tasks.regions import WORKSPACE, region_bounds
+from advdex_eval.tasks.state import body_id, set_pose
 from advdex_eval.tasks.task import Task
 
 STICK_YAW = np.radians(20)  # the stick lies along y within this, its shaft toward the middle (y = 0)
