@@ -52,11 +52,16 @@ def merge_stores(
     embodiment = first.embodiment if len(native_dims) == 1 and first.embodiment != MIXED else MIXED
     width = max(native_dims.values())
     record = {"tool": "jaas-map merge", "inputs": [s.url for s in stores], **(provenance or {})}
+    mixed = native_dims if embodiment == MIXED else None
     with StoreWriter(
-        out, embodiment=embodiment, fps=first.fps, frame=first.frame, provenance=record, overwrite=overwrite
+        out,
+        embodiment=embodiment,
+        fps=first.fps,
+        frame=first.frame,
+        provenance=record,
+        overwrite=overwrite,
+        native_dims=mixed,
     ) as writer:
-        if embodiment == MIXED:
-            writer._declare_mixed(native_dims)
         for store in stores:
             _copy_episodes(store, writer, width, dropped, with_actions)
     return writer.url
@@ -101,6 +106,4 @@ def _copy_episodes(store: JaasStore, writer: StoreWriter, width: int, dropped: s
             object_pose=low["object_pose"][rows] if "object_pose" in low else None,
             action=action[rows] if with_actions else None,
             action_mask=action_mask[rows] if with_actions else None,
-        ))  # fmt: skip
-        if writer._episode_embodiments is not None:
-            writer._episode_embodiments.append(store.episode_embodiments[e])
+        ), store.episode_embodiments[e] if writer.mixed else None)  # fmt: skip

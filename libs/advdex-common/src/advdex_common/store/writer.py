@@ -13,6 +13,7 @@ import numpy as np
 import zarr
 
 from advdex_common.errors import InputError
+from advdex_common.files import exists_error
 from advdex_common.jaas import JAAS_DIM, JAAS_VERSION, SLOT_NAMES
 from advdex_common.store.episode import Episode, tails_of, validate_episode
 from advdex_common.store.integrity import EVERY_CHUNK_WRITTEN
@@ -94,6 +95,10 @@ class StoreWriter:
     stats of ``data/jaas``, writes the attributes and renames the store into place; an exception (or a writer
     never closed) removes the temporary store, so nothing appears at ``url``. With ``overwrite`` an old store
     is replaced only by that final rename.
+
+    A store of several embodiments (``embodiment`` MIXED, as ``merge_stores`` writes) is declared with
+    ``native_dims``, each embodiment's native width (``native`` is padded to the widest); every ``add`` then names
+    the episode's embodiment.
     """
 
     def __init__(
@@ -106,6 +111,7 @@ class StoreWriter:
         provenance: dict | None = None,
         overwrite: bool = False,
         image_chunk_frames: int | None = None,
+        native_dims: dict[str, int] | None = None,
     ):
         if not isinstance(embodiment, str) or not embodiment:
             raise InputError(f"embodiment must be a non-empty string, got {embodiment!r}")
@@ -119,7 +125,7 @@ class StoreWriter:
         self.url = str(url)
         self._target = Location.parse(url)
         if self._target.exists() and not overwrite:
-            raise InputError(f"{self.url} exists; pass --overwrite to replace it")
+            raise exists_error(self.url)
         self._overwrite = overwrite
         self._image_chunk = image_chunk_frames or IMAGE_CHUNK_FRAMES
         self._attrs = {
@@ -144,7 +150,10 @@ class StoreWriter:
         self._origins: list[str] = []
         self._object_points: list[np.ndarray] = []
         self._closed = False
-        self._episode_embodiments: list[str] | None = None  # only in mixed stores, see _declare_mixed
+        self._episode_embodiments: list[str] | None = None  # only in mixed stores (native_dims)
+        if native_dims is not None:
+            self._attrs["native_dims"] = native_dims
+            self._episode_embodiments = []
 
     def __enter__(self) -> StoreWriter:
         return self
@@ -155,10 +164,14 @@ class StoreWriter:
         else:
             self.abort()
 
-    def add(self, episode: Episode) -> None:
-        """Validate an episode (shapes, dtypes, finite values) and append it along time."""
+    def add(self, episode: Episode, embodiment: str | None = None) -> None:
+        """Validate an episode (shapes, dtypes, finite values) and append it along time; ``embodiment`` is the
+        episode's in a mixed store (``native_dims``) and only there."""
         if self._closed:
             raise RuntimeError(f"StoreWriter for {self.url} is closed")
+        if (embodiment is None) != (self._episode_embodiments is None):
+            raise RuntimeError(f"StoreWriter for {self.url}: a mixed store (native_dims) takes each episode's "
+                               "embodiment, another store none")  # fmt: skip
         arrays = validate_episode(episode, f"{self.url}: episode {len(self._ends)}", self._tails)
         if not self._ends:
             self._tails = tails_of(arrays)
@@ -171,6 +184,8 @@ class StoreWriter:
         self._origins.append(episode.origin)
         if "object_points" in arrays:
             self._object_points.append(arrays["object_points"])
+        if embodiment is not None:
+            self._episode_embodiments.append(embodiment)
 
     def close(self) -> str:
         """Finish the store: flush, write meta, stats and attributes, and rename it into place. Returns the url."""
@@ -199,6 +214,11 @@ class StoreWriter:
             notes.append(text)
 
     @property
+    def mixed(self) -> bool:
+        """Whether the store mixes embodiments (``native_dims``): each episode is added with its embodiment."""
+        return self._episode_embodiments is not None
+
+    @property
     def notes(self) -> list[str]:
         return list(self._attrs["provenance"].get("notes", []))
 
@@ -206,12 +226,6 @@ class StoreWriter:
         """Drop the temporary store; nothing is written at the url."""
         self._closed = True
         self._discard()
-
-    def _declare_mixed(self, native_dims: dict[str, int]) -> None:
-        """For merge_stores: this store mixes embodiments; the caller appends each episode's embodiment to
-        ``_episode_embodiments`` and pads ``native`` to the widest of ``native_dims``."""
-        self._attrs["native_dims"] = native_dims
-        self._episode_embodiments = []
 
     def _create_arrays(self, arrays: dict[str, np.ndarray]) -> None:
         """Low-dim arrays share one appender (and feed the stats); images get their own, with smaller chunks."""
