@@ -103,7 +103,7 @@ def test_bad_names_and_values_are_one_line_listing_the_valid_ones(monkeypatch, c
     (tmp_path / "done").mkdir()
     (tmp_path / "done" / "summary.json").write_text("{}")
     code, _, err = cli(monkeypatch, capsys, "trials", "--policy", "random", "--out", str(tmp_path / "done"))
-    assert code == 2 and "summary.json already exists (pass --overwrite to replace it)" in err
+    assert code == 2 and "summary.json exists; pass --overwrite to replace it" in err
     code, _, err = cli(monkeypatch, capsys, "merge", str(tmp_path / "done"), "--out", str(tmp_path / "m"))
     assert code == 2 and err.startswith("error: ") and "not a results directory of advdex-eval trials" in err
 

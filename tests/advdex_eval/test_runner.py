@@ -438,7 +438,7 @@ def test_same_seed_same_trials_any_worker_count_and_merged_shards_equal_the_whol
         evaluate(trials[:1], {**RUN, "seed": 1}, TASKS, cfg, tmp_path / "other", workers=1, timeout_s=30,
                  plan_size=len(trials), shard="1/2", quiet=True)  # fmt: skip
         merge([str(tmp_path / "s0"), str(tmp_path / "other")], tmp_path / "m")
-    with pytest.raises(InputError, match="already exists"):
+    with pytest.raises(InputError, match="exists; pass --overwrite"):
         evaluate(trials, RUN, TASKS, cfg, tmp_path / "a", workers=1, timeout_s=30, plan_size=10, quiet=True)
 
 

@@ -26,7 +26,7 @@ CHAIN = pk.build_chain_from_urdf(TREE.to_urdf()).to(dtype=torch.float64)
 NAMES = CHAIN.get_joint_parameter_names()
 PASSIVE = {"index_3": "index_2", "middle_3": "middle_2", "ring_3": "ring_2"}
 FINGERS = ("index", "middle", "ring", "thumb")
-# shared/reference/dexh13.md: joint_0 origins in the palm frame
+# docs/embodiments.md, "DexH13": joint_0 origins in the palm frame
 BASES = {
     "index": (0.13528, -0.0315, 0.00175),
     "middle": (0.13528, 0.0, 0.00175),

@@ -23,7 +23,7 @@ def test_write_and_open_round_trip_with_extensions(tmp_path):
     assert store.sample_task.tolist() == ["a", "b"] * 3 and store.source_store == "demo.zarr"
     assert store.object_points.shape == (6, 5, 3) and store.checkpoint == "ckpt"
     assert [p.name for p in tmp_path.iterdir()] == ["p.zarr"]  # no temporary sibling left
-    with pytest.raises(InputError, match="exists; pass overwrite"):
+    with pytest.raises(InputError, match="exists; pass --overwrite"):
         write_predictions(url, **arrays)
     write_predictions(url, **arrays | {"checkpoint": "other", "sample_domain": None}, overwrite=True)
     assert open_predictions(url).checkpoint == "other" and open_predictions(url).sample_domain is None

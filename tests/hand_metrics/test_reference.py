@@ -1,5 +1,5 @@
 """hand_metrics against an independent reimplementation written from the FreiHAND / DexYCB definitions
-(shared/reference/anchors.md), deliberately plain: loops over keypoints and frames, no shared code."""
+(docs/hand-metrics.md, "Metrics"), deliberately plain: loops over keypoints and frames, no shared code."""
 
 import numpy as np
 import pytest

@@ -30,6 +30,7 @@ import numpy as np
 import zarr
 
 from advdex_common.errors import InputError
+from advdex_common.files import exists_error
 from advdex_common.jaas import JAAS_DIM, JAAS_VERSION
 from advdex_common.store.integrity import EVERY_CHUNK_WRITTEN, guard
 from advdex_common.store.layout import CHECKSUM, META_CODEC, WRITE_CONFIG
@@ -141,7 +142,7 @@ def write_predictions(
     _validate(arrays, url)
     target = Location.parse(url)
     if target.exists() and not overwrite:
-        raise InputError(f"{url} exists; pass overwrite=True (--overwrite) to replace it")
+        raise exists_error(url)
     build = build_location(target)
     try:
         attributes = dict(

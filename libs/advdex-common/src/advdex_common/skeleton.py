@@ -14,14 +14,14 @@ from importlib import resources
 import numpy as np
 
 from advdex_common.errors import InputError
+from advdex_common.jaas import HANDS
 
-SIDES = ("right", "left")
 MIRROR = np.diag([-1.0, 1.0, 1.0])  # right <-> left: x negated
 
 
 def check_side(side: str) -> None:
-    if side not in SIDES:
-        raise InputError(f"unknown hand side {side!r}; expected one of {SIDES}")
+    if side not in HANDS:
+        raise InputError(f"unknown hand side {side!r}; expected one of {HANDS}")
 
 
 def _mirrored(points: np.ndarray, side: str) -> np.ndarray:

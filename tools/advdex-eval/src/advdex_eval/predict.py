@@ -29,6 +29,7 @@ import typer
 
 from advdex_common.cli import emit, note, paths_from_args_or_stdin, progress
 from advdex_common.errors import InputError
+from advdex_common.files import exists_error
 
 DEFAULT_BATCH = 64
 PRED_SUFFIX = ".pred.zarr"
@@ -155,7 +156,7 @@ def predict_store(
             raise InputError(f"{name} must be a positive integer, got {value!r}")
     out = (out or default_out(store_url)).rstrip("/")
     if Location.parse(out).exists() and not overwrite:
-        raise InputError(f"{out} exists; pass --overwrite to replace it")
+        raise exists_error(out)
     with open_store(store_url) as store:
         if not store.has_images:
             raise InputError(f"{store_url}: the store has no data/image; the checkpoint's policy needs one image per "

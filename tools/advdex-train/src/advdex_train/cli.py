@@ -17,6 +17,7 @@ from rich.table import Table
 
 from advdex_common.cli import emit, fail, note, paths_from_args_or_stdin, run_cli, stderr
 from advdex_common.errors import InputError
+from advdex_common.files import exists_error
 from advdex_train.config import MixtureEntry, TrainConfig, parse_sets
 from advdex_train.recipes import DEFAULT_RECIPE, RECIPES, Recipe, get_recipe
 
@@ -90,7 +91,7 @@ def train_command(
     else:
         run = _fresh_run(stores, mix, recipe, init, given, parse_sets(sets or []), out, overwrite, quiet)
         if run.out.exists() and not overwrite:
-            raise InputError(f"{run.out} exists; pass --overwrite to replace it (or --resume {run.out} to continue)")
+            raise exists_error(run.out, f"--resume {run.out} to continue")
     try:
         outcome = train(run)
     except Diverged as err:

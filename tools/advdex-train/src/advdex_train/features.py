@@ -9,7 +9,7 @@ import numpy as np
 import torch
 
 from advdex_common.errors import InputError
-from advdex_common.files import write_atomic
+from advdex_common.files import check_new, write_atomic, write_npz
 from advdex_common.loaders import load_npz
 from advdex_common.policy import load_checkpoint
 from advdex_common.policy.device import pick_device
@@ -29,8 +29,7 @@ def export_features(
     """Encode up to ``per_store`` windows of each store (all of them when it has fewer frames; otherwise frames
     drawn uniformly without replacement, seeded) with the checkpoint's EMA weights; write FILE.npz atomically."""
     target = Path(out)
-    if target.exists() and not overwrite:
-        raise InputError(f"{out} exists; pass --overwrite to replace it")
+    check_new(target, overwrite)
     model = load_checkpoint(ckpt, use_ema=True).to(pick_device(device)).eval()
     config = model.config
     mixture = open_mixture([MixtureEntry(u) for u in urls], horizon=config.horizon, val_fraction=0, seed=seed,
@@ -57,7 +56,7 @@ def export_features(
         "store": meta[:, 0], "episode": meta[:, 1], "frame": meta[:, 2],
         "stores": np.array([s.store.url for s in mixture.sources]), "checkpoint": np.array(str(ckpt)),
     }  # fmt: skip
-    write_atomic(target, lambda tmp: _with_file(tmp, lambda f: np.savez(f, **arrays)))
+    write_npz(target, arrays)
     return str(target)
 
 
@@ -83,8 +82,7 @@ def tsne_figure(path: str, out: str, *, seed: int, overwrite: bool) -> dict:
     from sklearn.model_selection import GroupShuffleSplit
 
     target = Path(out)
-    if target.exists() and not overwrite:
-        raise InputError(f"{out} exists; pass --overwrite to replace it")
+    check_new(target, overwrite)
     data = load_features(path)
     z, domain, names = data["z"].astype(np.float64), data["domain"], [str(n) for n in data["domain_names"]]
     if len(z) < 5:
@@ -127,8 +125,3 @@ def caption(summary: dict) -> str:
     acc = summary["probe_balanced_accuracy"]
     probe = "n/a" if acc is None else f"{acc:.3f} (chance {summary['probe_chance']:.3f})"
     return f"silhouette {sil}, held-out probe balanced accuracy {probe}"
-
-
-def _with_file(path: Path, write) -> None:
-    with open(path, "wb") as f:  # numpy would add ".npz" to a path without it
-        write(f)

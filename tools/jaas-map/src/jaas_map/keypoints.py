@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from advdex_common import jaas
-from advdex_common.files import write_atomic
+from advdex_common.files import write_npz
 from advdex_common.kinematics import KEYPOINT_NAMES, jaas_keypoints, keypoint_mask
 from advdex_common.store import JaasStore
 
@@ -31,11 +31,7 @@ def store_keypoints(store: JaasStore) -> tuple[np.ndarray, np.ndarray]:
 def write_keypoints(store: JaasStore, out: str, overwrite: bool = False) -> str:
     """Write ``out`` (.npz): keypoints, valid, episode_ends, keypoint_names, hands; returns its path."""
     points, valid = store_keypoints(store)
-
-    def write(tmp: Path) -> None:
-        with open(tmp, "wb") as f:  # a file object: np.savez would append .npz to the temporary's name
-            np.savez_compressed(f, keypoints=points, valid=valid, episode_ends=store.episode_ends,
-                                keypoint_names=np.array(KEYPOINT_NAMES), hands=np.array(jaas.HANDS))  # fmt: skip
-
-    write_atomic(Path(out), write, overwrite)
+    arrays = {"keypoints": points, "valid": valid, "episode_ends": store.episode_ends,
+              "keypoint_names": np.array(KEYPOINT_NAMES), "hands": np.array(jaas.HANDS)}  # fmt: skip
+    write_npz(Path(out), arrays, overwrite, compressed=True)
     return out

@@ -1,4 +1,5 @@
-"""Embodiments registered by name: ``mano``, ``dexh13``, ``gripper`` and ``hand:<mapping.yaml>``."""
+"""Embodiments registered by name: ``mano``, ``dexh13``, ``gripper`` and ``hand:<mapping.yaml>`` (their native
+layouts and JAAS slots: docs/embodiments.md)."""
 
 from __future__ import annotations
 

@@ -2,8 +2,8 @@
 
 Per native joint the file names its limits and the JAAS slots it drives: ``slot = sign * scale * q + offset``.
 The native wrist frame is given as its pose in the canonical wrist frame, so that one JAAS wrist pose places
-every embodiment's hand the same way. Files are described in docs/jaas.md ("Mapping files"); the shipped ones
-are templates.
+every embodiment's hand the same way. The embodiments' native layouts and slot assignments are in
+docs/embodiments.md; files are described in docs/jaas.md ("Mapping files"); the shipped ones are templates.
 """
 
 from __future__ import annotations

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import os
 import posixpath
-import secrets
 import shutil
 import zipfile
 from dataclasses import dataclass
@@ -16,6 +15,7 @@ from zarr.abc.store import Store
 from zarr.storage import FsspecStore, LocalStore, ZipStore
 
 from advdex_common.errors import InputError
+from advdex_common.files import exists_error, temporary_name
 
 ZIP_SUFFIX = ".zarr.zip"
 
@@ -47,7 +47,7 @@ class Location:
     def sibling(self, tag: str, kind: str | None = None) -> Location:
         """A hidden sibling ``.<name>.<tag>-<pid>-<random>`` in the same folder (same filesystem: renames work)."""
         parent, name = posixpath.split(self.path) if self.fs else os.path.split(self.path)
-        path = f"{parent.rstrip('/')}/.{name}.{tag}-{os.getpid()}-{secrets.token_hex(4)}"
+        path = f"{parent.rstrip('/')}/{temporary_name(name, tag)}"
         return Location(self.fs.unstrip_protocol(path) if self.fs else path, kind or self.kind, path, self.fs)
 
     def zarr_store(self, read_only: bool) -> Store:
@@ -90,7 +90,7 @@ def publish(build: Location, target: Location, overwrite: bool) -> None:
     """Move the finished store at ``build`` to ``target``. An old store at ``target`` (only with ``overwrite``)
     is moved aside first and deleted last, so a failure leaves it in place."""
     if target.exists() and not overwrite:
-        raise InputError(f"{target.url} exists; pass --overwrite to replace it")
+        raise exists_error(target.url)
     if target.kind == "zip":
         packed = target.sibling("tmp")
         try:

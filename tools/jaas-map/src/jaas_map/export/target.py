@@ -7,6 +7,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 
 from advdex_common.errors import InputError
+from advdex_common.files import exists_error
 from advdex_common.store.location import Location, build_location, publish
 
 
@@ -19,7 +20,7 @@ def built_in_place_of(out: str, overwrite: bool, zip_ok: bool) -> Iterator[Locat
     if target.kind == "zip" and not zip_ok:
         raise InputError(f"{out}: this format is a directory, not a .zarr.zip")
     if target.exists() and not overwrite:
-        raise InputError(f"{out} exists; pass --overwrite to replace it")
+        raise exists_error(out)
     build = build_location(target)
     try:
         yield build

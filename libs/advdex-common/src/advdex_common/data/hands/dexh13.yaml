@@ -18,7 +18,7 @@ wrist_frame:
     - [0.0, 0.0, -1.0]
     - [0.0, -1.0, 0.0]
 joints:
-  # vendor order (shared/reference/dexh13.md): index 0,1,2 · middle 0,1,2 · ring 0,1,2 · thumb 0,1,2,3.
+  # vendor order (docs/embodiments.md, "DexH13"): index 0,1,2 · middle 0,1,2 · ring 0,1,2 · thumb 0,1,2,3.
   # joint_3 of index/middle/ring is passive, coupled 1:1 to joint_2: it fills the `dip.z` slot.
   # At rest the DexH13 thumb's joints 2 and 3 turn about the palm normal, sweeping the tip across the palm toward
   # the fingers; on the canonical (MANO) thumb that motion is a negative rotation about y, not z (checked by
@@ -39,7 +39,7 @@ joints:
 kinematics:
   # The kinematic tree of the right hand (advdex_common.description; docs/kinematics.md), the one source from
   # which its URDF and MuJoCo model are generated. Frames, origins and axes are those of the public URDF
-  # (shared/reference/dexh13.md): palm link at the root, fingers along palm +x, thumb side -y, palm normal +z;
+  # (docs/embodiments.md, "DexH13"): palm link at the root, fingers along palm +x, thumb side -y, palm normal +z;
   # every joint turns about its own +z. The actuated joints' limits are the `joints` entries above (not repeated
   # here); the passive distal joints (<finger>_3) follow <finger>_2 1:1. Geoms are primitives sized from the link
   # lengths (capsule sizes: radius, and the axis segment `fromto` in the link frame). Masses: the public URDF's
