@@ -15,8 +15,8 @@ import time
 import numpy as np
 import torch
 
-from advdex_common.policy import AdvDexPolicy, PolicyConfig, count_flops
 from advdex_common.store import masked_stats
+from advdex_policy import AdvDexPolicy, PolicyConfig, count_flops
 
 CALLS = 50
 WARMUP = 10

@@ -26,9 +26,9 @@ from pathlib import Path
 import numpy as np
 from render_like import render_like_episode
 
-from advdex_common.policy import AdvDexPolicy, PolicyConfig, save_checkpoint
 from advdex_common.store import Episode, open_store, write_store
 from advdex_eval.predict import predict_store
+from advdex_policy import AdvDexPolicy, PolicyConfig, save_checkpoint
 
 EPISODES, FRAMES = 4, 64
 RUNS = ((64, 1, None), (64, 1, 1), (16, 1, 1), (1, 2, 1))  # (batch size, every, torch threads)

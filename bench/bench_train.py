@@ -26,8 +26,8 @@ import numpy as np
 import torch
 
 from advdex_common.jaas import JAAS_DIM
-from advdex_common.policy import count_flops
 from advdex_common.store import Episode, write_store
+from advdex_policy import count_flops
 from advdex_train import loop
 from advdex_train.config import MixtureEntry, TrainConfig
 from advdex_train.data import loader

@@ -17,15 +17,15 @@ import torch
 import zarr
 from tests.advdex_eval.test_cli import cli
 from tests.advdex_train.conftest import FAST, TINY, TINY_SETS
-from tests.common.conftest import one_thread  # noqa: F401 (autouse: one torch thread in this module)
+from tests.policy.conftest import one_thread  # noqa: F401 (autouse: one torch thread in this module)
 
 from advdex_common.jaas import JAAS_DIM
-from advdex_common.policy import AdvDexPolicy, CheckpointPolicy, PolicyConfig, save_checkpoint
 from advdex_common.predictions import open_predictions
 from advdex_common.rotations import quat_to_matrix
 from advdex_common.store import Episode, open_store, write_store
 from advdex_common.store.actions import policy_stats
 from advdex_eval.predict import predict_store, sample_frames
+from advdex_policy import AdvDexPolicy, CheckpointPolicy, PolicyConfig, save_checkpoint
 
 needs_exe = pytest.mark.skipif(shutil.which("advdex-eval") is None, reason="console scripts not installed")
 H = TINY["horizon"]  # 4

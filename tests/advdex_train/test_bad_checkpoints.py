@@ -15,7 +15,7 @@ from safetensors.torch import load_file, save_file
 from tests.advdex_train.conftest import run_main, tiny_args
 
 from advdex_common.errors import InputError
-from advdex_common.policy import load_checkpoint
+from advdex_policy import load_checkpoint
 
 
 @pytest.fixture(scope="module")

@@ -9,7 +9,7 @@ import pytest
 import zarr
 from tests.advdex_train.conftest import FAST, TINY_SETS, make_store, run, run_main, tiny_args
 
-from advdex_common.policy import load_checkpoint
+from advdex_policy import load_checkpoint
 
 needs_exe = pytest.mark.skipif(shutil.which("advdex-train") is None, reason="console scripts not installed")
 

@@ -12,7 +12,7 @@ import torch
 from safetensors.torch import load_file
 from tests.advdex_train.conftest import TINY, run_main, tiny_args
 
-from advdex_common.policy import load_checkpoint
+from advdex_policy import load_checkpoint
 from advdex_train import loop
 from advdex_train.config import MixtureEntry, TrainConfig
 from advdex_train.data import draw, read_windows

@@ -10,6 +10,7 @@ from scipy.spatial.transform import Rotation
 from advdex_common import jaas
 from advdex_common.embodiments import get_embodiment, load_mapping, shipped_mapping
 from advdex_common.errors import InputError
+from advdex_common.kinematics import KEYPOINT_NAMES, hand_keypoints
 
 finite = st.floats(-1.0, 1.0, allow_nan=False)
 
@@ -127,8 +128,6 @@ def test_gripper_width_map_is_monotone_and_invertible():
 
 
 def test_dexh13_fist_closes_the_shared_mano_fingers():
-    from advdex_common.kinematics import KEYPOINT_NAMES, hand_keypoints
-
     dexh13, mano = get_embodiment("dexh13"), get_embodiment("mano")
     fist = np.zeros((1, 38))
     fist[0, 6:19] = [0, 1.4, 1.2, 0, 1.4, 1.2, 0, 1.4, 1.2, 0.2, 0.5, 0.6, 0.6]

@@ -211,16 +211,6 @@ def test_leading_shapes_and_dtypes():
     assert hand_keypoints(hands[:0]).shape == (0, 21, 3)
     single = hand_keypoints(hands.astype(np.float32))
     assert single.dtype == np.float32
-    as_torch = hand_keypoints(torch.from_numpy(hands).float())
-    assert isinstance(as_torch, torch.Tensor) and as_torch.dtype == torch.float32
-    np.testing.assert_allclose(as_torch.numpy(), flat, atol=1e-5)
-
-
-def test_gradients_are_finite_and_correct():
-    hands = torch.from_numpy(random_hands(5, 3)).requires_grad_()
-    hand_keypoints(hands).square().sum().backward()
-    assert torch.isfinite(hands.grad).all() and hands.grad.abs().sum() > 0
-    assert torch.autograd.gradcheck(hand_keypoints, (torch.from_numpy(random_hands(6, 2)).requires_grad_(),))
 
 
 def test_jaas_keypoints_stacks_right_then_left():
@@ -229,8 +219,6 @@ def test_jaas_keypoints_stacks_right_then_left():
     assert both.shape == (5, 2, 21, 3)
     np.testing.assert_allclose(both[:, 0], hand_keypoints(right, "right"))
     np.testing.assert_allclose(both[:, 1], hand_keypoints(left, "left"))
-    as_torch = jaas_keypoints(torch.from_numpy(np.concatenate([right, left], -1)))
-    np.testing.assert_allclose(as_torch.numpy(), both)
 
 
 @settings(max_examples=10, deadline=None)
@@ -306,11 +294,3 @@ def test_mask_gripper_style_keeps_only_what_its_slots_reach():
     valid = keypoint_valid(mask, "left")
     assert {"index1", "index2", "thumb1"} <= valid
     assert not {"index3", "index_tip", "thumb2", "thumb3", "thumb_tip"} & valid  # thumb.cmc is masked
-
-
-def test_mask_torch_matches_numpy():
-    rng = np.random.default_rng(0)
-    mask = rng.random((7, 108)) < 0.9
-    as_torch = keypoint_mask(torch.from_numpy(mask))
-    assert as_torch.dtype == torch.bool
-    np.testing.assert_array_equal(as_torch.numpy(), keypoint_mask(mask))

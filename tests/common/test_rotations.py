@@ -1,4 +1,4 @@
-"""advdex_common.rotations against scipy's Rotation, plus round trips, batching, dtypes and gradients."""
+"""advdex_common.rotations against scipy's Rotation, plus round trips, batching and dtypes."""
 
 from __future__ import annotations
 
@@ -6,10 +6,10 @@ import math
 
 import numpy as np
 import pytest
-import torch
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
+from tests.common.rotation_samples import FUNCTION_IDS, FUNCTIONS, sample_inputs
 
 from advdex_common import rotations as rot
 from advdex_common.errors import InputError
@@ -225,47 +225,20 @@ def test_near_pi_axis_angle_round_trip(aa):
 # ---- shapes, dtypes, numpy wrapping
 
 
-def _sample_inputs(rng: np.random.Generator, shape: tuple[int, ...]) -> dict[str, np.ndarray]:
-    return {
-        "axis_angle": rng.normal(size=(*shape, 3)),
-        "quat": rng.normal(size=(*shape, 4)),
-        "matrix": Rotation.random(math.prod(shape), random_state=rng).as_matrix().reshape(*shape, 3, 3),
-        "r6d": rng.normal(size=(*shape, 6)),
-        "euler_xyz": rng.uniform(-math.pi, math.pi, size=(*shape, 3)) * [1, 0.5, 1],
-    }
-
-
-FUNCTIONS = [
-    (rot.axis_angle_to_matrix, "axis_angle", (3, 3)),
-    (rot.matrix_to_axis_angle, "matrix", (3,)),
-    (rot.quat_to_matrix, "quat", (3, 3)),
-    (rot.matrix_to_quat, "matrix", (4,)),
-    (rot.axis_angle_to_quat, "axis_angle", (4,)),
-    (rot.quat_to_axis_angle, "quat", (3,)),
-    (rot.matrix_to_r6d, "matrix", (6,)),
-    (rot.r6d_to_matrix, "r6d", (3, 3)),
-    (rot.euler_xyz_to_matrix, "euler_xyz", (3, 3)),
-    (rot.matrix_to_euler_xyz, "matrix", (3,)),
-    (rot.axis_angle_to_euler_xyz, "axis_angle", (3,)),
-    (rot.euler_xyz_to_axis_angle, "euler_xyz", (3,)),
-]
-FUNCTION_IDS = [fn.__name__ for fn, _, _ in FUNCTIONS]
-
-
 @pytest.mark.parametrize(("fn", "kind", "out_trailing"), FUNCTIONS, ids=FUNCTION_IDS)
 def test_batched_leading_shape_matches_one_at_a_time(fn, kind, out_trailing):
     shape = (2, 3, 4)
-    x = torch.from_numpy(_sample_inputs(np.random.default_rng(0), shape)[kind])
+    x = sample_inputs(np.random.default_rng(0), shape)[kind]
     out = fn(x)
     assert out.shape == (*shape, *out_trailing)
-    assert out.dtype == torch.float64
-    one_at_a_time = torch.stack([fn(item) for item in x.reshape(-1, *x.shape[len(shape) :])])
-    _close(out.reshape(one_at_a_time.shape).numpy(), one_at_a_time.numpy(), atol=1e-12)
+    assert out.dtype == np.float64
+    one_at_a_time = np.stack([fn(item) for item in x.reshape(-1, *x.shape[len(shape) :])])
+    _close(out.reshape(one_at_a_time.shape), one_at_a_time, atol=1e-12)
 
 
 @pytest.mark.parametrize(("fn", "kind", "out_trailing"), FUNCTIONS, ids=FUNCTION_IDS)
-def test_float32_torch_and_numpy_dtypes(fn, kind, out_trailing):
-    x64 = _sample_inputs(np.random.default_rng(1), (5,))[kind]
+def test_float32_and_float64_dtypes(fn, kind, out_trailing):
+    x64 = sample_inputs(np.random.default_rng(1), (5,))[kind]
     expected = fn(x64)
     assert isinstance(expected, np.ndarray) and expected.dtype == np.float64
     assert expected.shape == (5, *out_trailing)
@@ -275,84 +248,9 @@ def test_float32_torch_and_numpy_dtypes(fn, kind, out_trailing):
     assert isinstance(out_numpy32, np.ndarray) and out_numpy32.dtype == np.float32
     _close(out_numpy32, fn(x32.astype(np.float64)), atol=1e-6)
 
-    out_torch32 = fn(torch.from_numpy(x32))
-    assert out_torch32.dtype == torch.float32
-    _close(out_torch32.numpy(), expected, atol=1e-4)
-
-
-def _edge_inputs() -> dict[str, np.ndarray]:
-    """Identity, angle pi, tiny angles and gimbal lock, in every input form."""
-    aa = np.array([[0.0, 0.0, 0.0], [0.0, math.pi, 0.0], [math.pi, 0.0, 0.0], [1e-5, -2e-5, 0.0], [0.0, 0.0, -math.pi]])
-    eulers = np.array([[0.3, math.pi / 2, -0.7], [-1.0, -math.pi / 2, 2.0], [0.0, 0.0, 0.0], [math.pi, 0.1, -math.pi]])
-    matrices = np.concatenate([Rotation.from_rotvec(aa).as_matrix(), Rotation.from_euler("XYZ", eulers).as_matrix()])
-    return {
-        "axis_angle": aa,
-        "quat": np.array([[1.0, 0, 0, 0], [0.0, 1, 0, 0], [-1.0, 0, 0, 0], [0.0, 0, 0, -2], [1e-4, 1, 0, 0]]),
-        "matrix": matrices,
-        "r6d": np.array([[1.0, 0, 0, 0, 1, 0], [2.0, 0, 0, 1, 1e-3, 0], [0.0, 0, 1, 1, 0, 0]]),
-        "euler_xyz": eulers,
-    }
-
-
-@pytest.mark.parametrize(("fn", "kind", "out_trailing"), FUNCTIONS, ids=FUNCTION_IDS)
-def test_numpy_and_torch_give_the_same_rotations(fn, kind, out_trailing):
-    """The one implementation runs on two array libraries: they agree on random and edge inputs."""
-    for x in (_sample_inputs(np.random.default_rng(2), (64,))[kind], _edge_inputs()[kind]):
-        _close(fn(x), fn(torch.from_numpy(x)).numpy(), atol=1e-12)
-
 
 def test_wrong_trailing_shape_is_an_input_error():
     with pytest.raises(InputError, match=r"axis_angle_to_matrix: axis-angle must have shape \[\.\.\., 3\]"):
         rot.axis_angle_to_matrix(np.zeros((2, 4)))
     with pytest.raises(InputError, match=r"\[\.\.\., 3, 3\]"):
-        rot.matrix_to_quat(torch.zeros(3, 4))
-
-
-# ---- gradients
-
-GRADIENT_POINTS = {
-    "identity": {
-        "axis_angle": np.zeros(3),
-        "r6d": np.array([1.0, 0, 0, 0, 1, 0]),
-        "euler_xyz": np.zeros(3),
-        "matrix": np.eye(3),
-    },
-    "random": {
-        "axis_angle": np.array([0.3, -1.1, 0.8]),
-        "r6d": np.array([0.9, 0.2, -0.3, 0.1, 1.2, 0.4]),
-        "euler_xyz": np.array([0.4, -0.9, 2.5]),
-        "matrix": Rotation.from_euler("XYZ", [-2.0, 1.2, 0.7]).as_matrix(),
-    },
-}
-
-
-@pytest.mark.parametrize("point", GRADIENT_POINTS)
-@pytest.mark.parametrize(
-    ("fn", "kind"),
-    [
-        (rot.axis_angle_to_matrix, "axis_angle"),
-        (rot.r6d_to_matrix, "r6d"),
-        (rot.euler_xyz_to_matrix, "euler_xyz"),
-        (rot.matrix_to_euler_xyz, "matrix"),
-    ],
-    ids=lambda value: getattr(value, "__name__", value),
-)
-def test_gradients_are_finite_and_correct(fn, kind, point):
-    x = torch.tensor(GRADIENT_POINTS[point][kind], requires_grad=True)
-    assert torch.autograd.gradcheck(fn, (x,))
-
-
-@pytest.mark.parametrize(("fn", "kind", "out_trailing"), FUNCTIONS, ids=FUNCTION_IDS)
-def test_gradients_finite_at_identity_and_angle_pi(fn, kind, out_trailing):
-    at_pi = Rotation.from_rotvec([0.0, math.pi, 0.0])
-    points = {
-        "axis_angle": [np.zeros(3), at_pi.as_rotvec()],
-        "quat": [np.array([1.0, 0, 0, 0]), at_pi.as_quat(scalar_first=True)],
-        "matrix": [np.eye(3), at_pi.as_matrix()],
-        "r6d": [np.array([1.0, 0, 0, 0, 1, 0]), rot.matrix_to_r6d(at_pi.as_matrix())],
-        "euler_xyz": [np.zeros(3), np.array([math.pi, 0.0, 0.0])],
-    }
-    for value in points[kind]:
-        x = torch.tensor(value, requires_grad=True)
-        (grad,) = torch.autograd.grad(fn(x).sum(), x)
-        assert torch.isfinite(grad).all(), (fn.__name__, value)
+        rot.matrix_to_quat(np.zeros((3, 4)))

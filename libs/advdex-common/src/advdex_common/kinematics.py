@@ -17,12 +17,10 @@ import functools
 import re
 
 import numpy as np
-import torch
 
-from advdex_common import jaas
+from advdex_common import jaas, rotations
 from advdex_common.description import Geom, Joint, KinematicTree, Link
 from advdex_common.errors import InputError
-from advdex_common.rotations import r6d_to_matrix
 from advdex_common.skeleton import check_side, mano_template
 
 KEYPOINT_NAMES: tuple[str, ...] = mano_template().keypoint_names
@@ -35,6 +33,11 @@ def _finger_points(finger: str) -> tuple[str, ...]:
     return (f"{finger}1", f"{finger}2", f"{finger}3", f"{finger}_tip")
 
 
+def _read_only(array: np.ndarray) -> np.ndarray:
+    array.flags.writeable = False
+    return array
+
+
 @functools.cache
 def _chain(side: str) -> tuple[np.ndarray, np.ndarray]:
     """Per-finger offsets in JAAS finger order: each finger's first joint from the wrist (5, 3), and each next
@@ -43,98 +46,92 @@ def _chain(side: str) -> tuple[np.ndarray, np.ndarray]:
     names = template.joint_names16 + template.tip_names
     points = dict(zip(names, np.concatenate([template.joints(side), template.tip_points(side)]), strict=True))
     chains = np.array([[points[name] for name in _finger_points(finger)] for finger in jaas.FINGERS])
-    base = chains[:, 0] - points["wrist"]
-    steps = np.diff(chains, axis=1)
-    for array in (base, steps):
-        array.flags.writeable = False
-    return base, steps
+    return _read_only(chains[:, 0] - points["wrist"]), _read_only(np.diff(chains, axis=1))
 
 
-def _check_shape(x, size: int, what: str) -> None:
+def check_shape(x, size: int, what: str) -> None:
+    """InputError unless ``x`` has shape [..., size]."""
     if x.ndim == 0 or x.shape[-1] != size:
         raise InputError(f"{what} must have shape [..., {size}], got {tuple(x.shape)}")
 
 
-def _float_tensor(x) -> tuple[torch.Tensor, np.dtype | None]:
-    """A tensor to compute with, and the numpy dtype to return (None for a tensor input)."""
-    if isinstance(x, torch.Tensor):
-        return x, None
-    x = np.asarray(x)
-    out_dtype = x.dtype if np.issubdtype(x.dtype, np.floating) else np.dtype(np.float64)
-    return torch.from_numpy(x.astype(np.float64)), out_dtype
+class NumpyArrays(rotations.NumpyArrays):
+    """The array functions of the forward kinematics, for numpy arrays (advdex_policy.kinematics has their torch
+    twins)."""
+
+    @staticmethod
+    def constant(values: np.ndarray, like: np.ndarray) -> np.ndarray:
+        return np.asarray(values, dtype=like.dtype)
+
+    @staticmethod
+    def permute(x, axes: tuple[int, ...]):
+        return np.ascontiguousarray(np.transpose(x, axes))
 
 
-# The FK below keeps each rotation as its 3 column tensors, each (3 rows, fingers, N), and turns them one axis
+# The FK below keeps each rotation as its 3 column arrays, each (3 rows, fingers, N), and turns them one axis
 # at a time, so that every step is a few elementwise products over long contiguous rows of the batch: several
 # times faster on a CPU than building every joint's 3x3 matrix and multiplying batches of them.
 
 
-def _turn(columns: list[torch.Tensor], axis: int, cos: torch.Tensor, sin: torch.Tensor) -> None:
+def _turn(columns: list, axis: int, cos, sin) -> None:
     """columns <- columns @ R_axis(angle) in place of the list (rotation about the frame's own axis)."""
     i, j = (axis + 1) % 3, (axis + 2) % 3
     ci, cj = columns[i], columns[j]
-    columns[i] = (ci * cos).addcmul_(cj, sin)
-    columns[j] = (cj * cos).addcmul_(ci, sin, value=-1)
+    columns[i] = ci * cos + cj * sin
+    columns[j] = cj * cos - ci * sin
 
 
-def _carry(position: torch.Tensor, columns: list[torch.Tensor], offset: torch.Tensor) -> torch.Tensor:
+def _carry(position, columns: list, offset):
     """position + (columns as a matrix) @ offset, offset as (3 components, fingers, 1)."""
-    moved = torch.addcmul(position, columns[0], offset[0])
-    return moved.addcmul_(columns[1], offset[1]).addcmul_(columns[2], offset[2])
+    return position + columns[0] * offset[0] + columns[1] * offset[1] + columns[2] * offset[2]
 
 
-def hand_keypoints(hand, side: str = "right"):
-    """JAAS hand [..., 54] -> keypoints [..., 21, 3] (metres, KEYPOINT_NAMES order) of the given side.
-
-    Torch in (any leading shape, float dtype, device; differentiable) -> torch out; numpy in -> numpy out
-    (computed in float64, returned in the input's float dtype). Each joint's intrinsic XYZ rotation is applied
-    as its three axis rotations in turn, x then y then z, as in the URDF."""
-    check_side(side)
-    x, out_dtype = _float_tensor(hand)
-    _check_shape(x, jaas.HAND_DIM, "JAAS hand")
-    leading = x.shape[:-1]
-    x = x.reshape(-1, jaas.HAND_DIM)
-    rows = x.T.contiguous()  # (54, N): one transpose, then every slot is a contiguous row
+def forward_kinematics(hands, side: str, xp):
+    """JAAS hands (N, 54) -> keypoints (N, 21, 3) of the given side, with the array functions ``xp``
+    (NumpyArrays, or advdex_policy.kinematics' for tensors). Each joint's intrinsic XYZ rotation is applied as
+    its three axis rotations in turn, x then y then z, as in the URDF."""
+    rows = xp.permute(hands, (1, 0))  # (54, N): one transpose, then every slot is a contiguous row
     base, steps = _chain(side)
-    base = torch.tensor(base.T[..., None], dtype=x.dtype, device=x.device)  # (3 components, fingers, 1)
-    steps = torch.tensor(steps.transpose(1, 2, 0)[..., None], dtype=x.dtype, device=x.device)  # per depth
-    wrist = r6d_to_matrix(x[:, jaas.WRIST_R6D])
-    columns = list(wrist.permute(2, 1, 0).contiguous()[:, :, None, :])  # column j: (3 rows, 1, N)
-    angles = rows[jaas.FINGER_JOINTS].reshape(len(jaas.FINGERS), _DEPTHS, 3, len(x))
-    cos, sin = angles.cos(), angles.sin()
+    base = xp.constant(base.T[..., None], hands)  # (3 components, fingers, 1)
+    steps = xp.constant(steps.transpose(1, 2, 0)[..., None], hands)  # per depth
+    wrist = rotations.r6d_to_matrix.kernel(hands[:, jaas.WRIST_R6D], xp)
+    columns = list(xp.permute(wrist, (2, 1, 0))[:, :, None, :])  # column j: (3 rows, 1, N)
+    angles = rows[jaas.FINGER_JOINTS].reshape(len(jaas.FINGERS), _DEPTHS, 3, len(hands))
+    cos, sin = xp.cos(angles), xp.sin(angles)
     wrist_t = rows[jaas.WRIST_T]
-    by_component = x.new_empty(3, len(KEYPOINT_NAMES), len(x))  # the keypoints, transposed
-    by_component[:, 0] = wrist_t
-    along_fingers = by_component[:, 1:].unflatten(1, (len(jaas.FINGERS), _DEPTHS + 1))  # (3, fingers, 4, N)
     position = _carry(wrist_t[:, None, :], columns, base)  # each finger's first joint, (3, fingers, N)
-    along_fingers[:, :, 0] = position
+    along_fingers = [position]
     for depth in range(_DEPTHS):
         for axis in range(3):
             _turn(columns, axis, cos[:, depth, axis], sin[:, depth, axis])
         position = _carry(position, columns, steps[depth])
-        along_fingers[:, :, depth + 1] = position
-    keypoints = by_component.permute(2, 1, 0).reshape(*leading, len(KEYPOINT_NAMES), 3)
-    return keypoints if out_dtype is None else keypoints.numpy().astype(out_dtype)
+        along_fingers.append(position)
+    fingers = xp.stack(along_fingers, 2).reshape(3, len(KEYPOINT_NAMES) - 1, len(hands))  # (3, fingers * 4, N)
+    by_component = xp.cat([wrist_t[:, None, :], fingers], 1)  # the keypoints, transposed
+    return xp.permute(by_component, (2, 1, 0))
 
 
-def jaas_keypoints(vector):
-    """JAAS vector [..., 108] -> keypoints [..., 2, 21, 3] of [right, left] (torch or numpy, as hand_keypoints)."""
-    vector = vector if isinstance(vector, torch.Tensor) else np.asarray(vector)
-    _check_shape(vector, jaas.JAAS_DIM, "JAAS vector")
-    hands = [hand_keypoints(vector[..., jaas.hand_slice(side)], side) for side in jaas.HANDS]
-    return torch.stack(hands, -3) if isinstance(vector, torch.Tensor) else np.stack(hands, -3)
+def hand_keypoints(hand, side: str = "right") -> np.ndarray:
+    """JAAS hand [..., 54] -> keypoints [..., 21, 3] (metres, KEYPOINT_NAMES order) of the given side, computed
+    in float64 and returned in the input's float dtype (float64 for non-float input)."""
+    check_side(side)
+    hand = np.asarray(hand)
+    check_shape(hand, jaas.HAND_DIM, "JAAS hand")
+    out_dtype = hand.dtype if np.issubdtype(hand.dtype, np.floating) else np.dtype(np.float64)
+    flat = hand.astype(np.float64).reshape(-1, jaas.HAND_DIM)
+    keypoints = forward_kinematics(flat, side, NumpyArrays)
+    return keypoints.reshape(*hand.shape[:-1], len(KEYPOINT_NAMES), 3).astype(out_dtype, copy=False)
 
 
-def keypoint_mask(mask):
-    """JAAS mask [..., 108] -> keypoint validity [..., 2, 21] (bool, torch or numpy as given).
+def jaas_keypoints(vector) -> np.ndarray:
+    """JAAS vector [..., 108] -> keypoints [..., 2, 21, 3] of [right, left] (as hand_keypoints)."""
+    vector = np.asarray(vector)
+    check_shape(vector, jaas.JAAS_DIM, "JAAS vector")
+    return np.stack([hand_keypoints(vector[..., jaas.hand_slice(side)], side) for side in jaas.HANDS], -3)
 
-    A keypoint is valid iff all 9 wrist slots of its hand are active and every finger joint on its chain (the
-    joints before it, from the wrist) is active, a joint counting as active when any of its 3 Euler slots is."""
-    if isinstance(mask, torch.Tensor):
-        xp, mask = torch, mask.bool()
-    else:
-        xp, mask = np, np.asarray(mask, bool)
-    _check_shape(mask, jaas.JAAS_DIM, "JAAS mask")
+
+def reached_keypoints(mask, xp):
+    """A boolean JAAS mask [..., 108] -> keypoint validity [..., 2, 21], with the array functions ``xp``."""
     hands = mask.reshape(*mask.shape[:-1], len(jaas.HANDS), jaas.HAND_DIM)
     wrist = hands[..., jaas.WRIST].all(-1)
     joint = hands[..., jaas.FINGER_JOINTS].reshape(*hands.shape[:-1], len(jaas.FINGERS), _DEPTHS, 3).any(-1)
@@ -142,35 +139,47 @@ def keypoint_mask(mask):
     for depth in range(_DEPTHS):
         reached.append(reached[-1] & joint[..., depth])
     fingers = xp.stack(reached, -1) & wrist[..., None, None]  # (..., 2, 5 fingers, 4 points)
-    return xp.concatenate([wrist[..., None], fingers.reshape(*fingers.shape[:-2], -1)], -1)
+    return xp.cat([wrist[..., None], fingers.reshape(*fingers.shape[:-2], -1)], -1)
 
 
-_MIRROR_POINT = np.array([-1.0, 1.0, 1.0])
+def keypoint_mask(mask) -> np.ndarray:
+    """JAAS mask [..., 108] -> keypoint validity [..., 2, 21] (bool).
+
+    A keypoint is valid iff all 9 wrist slots of its hand are active and every finger joint on its chain (the
+    joints before it, from the wrist) is active, a joint counting as active when any of its 3 Euler slots is."""
+    mask = np.asarray(mask, bool)
+    check_shape(mask, jaas.JAAS_DIM, "JAAS mask")
+    return reached_keypoints(mask, NumpyArrays)
+
+
+MIRROR_POINT = _read_only(np.array([-1.0, 1.0, 1.0]))
 # Conjugating by M = diag(-1, 1, 1): t -> M t; R -> M R M flips R10, R20, R01 (and R02); Euler (a, b, c) ->
 # (a, -b, -c).
-_MIRROR_HAND = np.concatenate([_MIRROR_POINT, [1, -1, -1, -1, 1, 1], np.tile([1.0, -1.0, -1.0], len(jaas.JOINTS))])
+MIRROR_HAND = _read_only(
+    np.concatenate([MIRROR_POINT, [1, -1, -1, -1, 1, 1], np.tile([1.0, -1.0, -1.0], len(jaas.JOINTS))])
+)
 
 
-def _signed(x, signs: np.ndarray):
-    if isinstance(x, torch.Tensor):
-        return x * torch.as_tensor(signs, dtype=x.dtype, device=x.device)
+def _signed(x, signs: np.ndarray) -> np.ndarray:
     x = np.asarray(x)
     return (x * signs).astype(x.dtype if np.issubdtype(x.dtype, np.floating) else np.float64)
 
 
-def mirror_hand(hand):
-    """A JAAS hand [..., 54] of one side -> the mirror-image hand of the other side (torch or numpy).
+def mirror_hand(hand) -> np.ndarray:
+    """A JAAS hand [..., 54] of one side -> the mirror-image hand of the other side.
 
     Mirroring is x -> -x (M = diag(-1, 1, 1)): wrist t -> M t, R -> M R M, each joint's Euler (a, b, c) ->
     (a, -b, -c); so ``hand_keypoints(mirror_hand(h), "left") == mirror_points(hand_keypoints(h, "right"))``."""
-    _check_shape(hand, jaas.HAND_DIM, "JAAS hand")
-    return _signed(hand, _MIRROR_HAND)
+    hand = np.asarray(hand)
+    check_shape(hand, jaas.HAND_DIM, "JAAS hand")
+    return _signed(hand, MIRROR_HAND)
 
 
-def mirror_points(points):
-    """Points [..., 3] mirrored x -> -x (torch or numpy)."""
-    _check_shape(points, 3, "points")
-    return _signed(points, _MIRROR_POINT)
+def mirror_points(points) -> np.ndarray:
+    """Points [..., 3] mirrored x -> -x."""
+    points = np.asarray(points)
+    check_shape(points, 3, "points")
+    return _signed(points, MIRROR_POINT)
 
 
 # --- the canonical hand as a kinematic tree (URDF for pytorch-kinematics, later MuJoCo) ---------------------

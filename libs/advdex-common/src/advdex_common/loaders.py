@@ -21,7 +21,7 @@ def load_npz(path: str | os.PathLike, keys: tuple[str, ...] | None = None) -> di
     except IsADirectoryError:
         raise InputError(f"{path}: is a directory, expected a .npz file") from None
     except Exception as err:  # a text file, a truncated archive...: numpy and zipfile raise many types
-        raise InputError(f"{path}: not a readable .npz file ({_reason(err)})") from None
+        raise InputError(f"{path}: not a readable .npz file ({error_reason(err)})") from None
     if not isinstance(loaded, np.lib.npyio.NpzFile):
         raise InputError(f"{path}: holds one .npy array, expected a .npz archive of named arrays (np.savez)")
     with loaded:
@@ -37,9 +37,9 @@ def _member(path: str, archive, key: str) -> np.ndarray:
                 f"{path}: key {key!r} holds Python objects that need pickle, which is never loaded; "
                 "save plain numeric arrays and strings (np.savez with arrays, not dicts or lists of objects)"
             ) from None
-        raise InputError(f"{path}: key {key!r} cannot be read ({_reason(err)})") from None
+        raise InputError(f"{path}: key {key!r} cannot be read ({error_reason(err)})") from None
     except Exception as err:  # a damaged member: bad CRC, truncated data, zlib errors
-        raise InputError(f"{path}: key {key!r} cannot be read ({_reason(err)}); the file is damaged") from None
+        raise InputError(f"{path}: key {key!r} cannot be read ({error_reason(err)}); the file is damaged") from None
 
 
 def load_json(path: str | os.PathLike, what: str = "JSON file"):
@@ -51,21 +51,9 @@ def load_json(path: str | os.PathLike, what: str = "JSON file"):
     except FileNotFoundError:
         raise InputError(f"{path}: {what} not found") from None
     except (OSError, ValueError) as err:  # JSONDecodeError and UnicodeDecodeError are ValueErrors
-        raise InputError(f"{path}: not a readable {what} ({_reason(err)})") from None
+        raise InputError(f"{path}: not a readable {what} ({error_reason(err)})") from None
 
 
-def load_safetensors(path: str | os.PathLike, device: str = "cpu") -> dict:
-    """The tensors of a ``.safetensors`` file; InputError when it is missing, truncated or not one."""
-    from safetensors.torch import load_file  # imports torch: only the tools that read weights pay for it
-
-    path = os.fspath(path)
-    try:
-        return load_file(path, device=device)
-    except FileNotFoundError:
-        raise InputError(f"{path}: file not found") from None
-    except Exception as err:  # SafetensorError, OSError, header JSON errors
-        raise InputError(f"{path}: not a readable .safetensors file ({_reason(err)})") from None
-
-
-def _reason(err: BaseException) -> str:
+def error_reason(err: BaseException) -> str:
+    """A decode error in one short line, for an InputError."""
     return f"{type(err).__name__}: {' '.join(str(err).split())}"[:200]

@@ -1,6 +1,6 @@
-"""Rotation conversions, batched, written once for two array libraries: a torch tensor in gives a tensor out
-(differentiable, its dtype and device kept), a numpy array in gives a numpy array out (computed with numpy,
-which is several times faster than torch on the few rotations of one control step).
+"""Rotation conversions, batched, on numpy arrays. Each is written once for any array library, as
+``conversion.kernel(x, xp)`` over the array functions ``xp`` (NumpyArrays here; advdex_policy.rotations runs the same
+kernels on torch tensors, differentiable): the two libraries give the same rotations.
 
 Conventions (every function here, and JAAS, uses them):
 
@@ -14,8 +14,8 @@ Conventions (every function here, and JAAS, uses them):
   ``from_euler("XYZ", ...)`` / ``as_euler("XYZ")``: a, c in [-pi, pi], b in [-pi/2, pi/2]. At gimbal lock
   (b = +-pi/2) only a +- c is defined; the decomposition returned is finite and reproduces R.
 
-Every function takes a torch tensor of any leading shape and float dtype, or a numpy array, which is computed
-in float64 and returned as a numpy array of the input's float dtype (float64 for non-float input).
+Every function takes an array of any leading shape, computes in float64 and returns a numpy array of the input's
+float dtype (float64 for non-float input).
 """
 
 from __future__ import annotations
@@ -24,19 +24,17 @@ import functools
 from collections.abc import Callable
 
 import numpy as np
-import torch
-import torch.nn.functional as F
 
 from advdex_common.errors import InputError
 
 # Below this squared angle (or squared sine), closed forms divide by ~0: use their Taylor series instead.
 _SMALL_SQUARED = 1e-6
-_NUMPY_BLOCK = 65536  # rotations converted at a time: the temporaries stay in cache
-_NORMALIZE_EPS = 1e-12  # torch's F.normalize default
+_BLOCK = 65536  # rotations converted at a time: the temporaries stay in cache
+NORMALIZE_EPS = 1e-12  # torch's F.normalize default, so that both libraries agree
 
 
-class _Numpy:
-    """The array functions the conversions use, for numpy arrays."""
+class NumpyArrays:
+    """The array functions the kernels use, for numpy arrays (advdex_policy.rotations has their torch twins)."""
 
     cat, stack, where, ones_like = np.concatenate, np.stack, np.where, np.ones_like
     sqrt, sin, cos, atan2 = np.sqrt, np.sin, np.cos, np.arctan2
@@ -55,7 +53,7 @@ class _Numpy:
 
     @staticmethod
     def normalize(x):
-        return x / np.maximum(np.linalg.norm(x, axis=-1, keepdims=True), _NORMALIZE_EPS)
+        return x / np.maximum(np.linalg.norm(x, axis=-1, keepdims=True), NORMALIZE_EPS)
 
     @staticmethod
     def take(x, index, axis: int):
@@ -66,67 +64,40 @@ class _Numpy:
         return np.cross(a, b, axis=-1)
 
 
-class _Torch:
-    """The same functions for torch tensors (differentiable)."""
-
-    cat, stack, where, ones_like = torch.cat, torch.stack, torch.where, torch.ones_like
-    sqrt, sin, cos, atan2 = torch.sqrt, torch.sin, torch.cos, torch.atan2
-
-    @staticmethod
-    def sum(x):
-        return x.sum(-1, keepdim=True)
-
-    @staticmethod
-    def clamp_min(x, low):
-        return x.clamp_min(low)
-
-    @staticmethod
-    def tiny(x) -> float:
-        return torch.finfo(x.dtype).tiny
-
-    @staticmethod
-    def normalize(x):
-        return F.normalize(x, dim=-1, eps=_NORMALIZE_EPS)
-
-    @staticmethod
-    def take(x, index, axis: int):
-        return torch.take_along_dim(x, index, axis)
-
-    @staticmethod
-    def cross(a, b):
-        return torch.linalg.cross(a, b, dim=-1)
-
-
 def _unstack(x) -> tuple:
     """The entries along the last axis."""
     return tuple(x[..., k] for k in range(x.shape[-1]))
 
 
-def _rotation_op(name: str, trailing: tuple[int, ...]) -> Callable:
-    """Check the input's trailing shape and run ``fn(x, xp)`` with the array functions of its library (numpy in
-    float64, in cache-sized blocks). Compositions call the unchecked ``fn.__wrapped__(x, xp)`` of each other."""
+def check_shape(conversion: Callable, shape) -> None:
+    """InputError unless ``shape`` ends in the trailing shape of ``conversion``'s input."""
+    trailing = conversion.trailing
+    if tuple(shape[len(shape) - len(trailing) :]) != trailing:
+        expected = ", ".join(["..."] + [str(n) for n in trailing])
+        raise InputError(f"{conversion.__name__}: {conversion.what} must have shape [{expected}], got {tuple(shape)}")
 
-    def decorate(fn: Callable) -> Callable:
-        def check(shape) -> None:
-            if tuple(shape[len(shape) - len(trailing) :]) != trailing:
-                expected = ", ".join(["..."] + [str(n) for n in trailing])
-                raise InputError(f"{fn.__name__}: {name} must have shape [{expected}], got {tuple(shape)}")
 
-        @functools.wraps(fn)
-        def wrapper(x):
-            if isinstance(x, torch.Tensor):
-                check(x.shape)
-                return fn(x, _Torch)
+def _rotation_op(what: str, trailing: tuple[int, ...]) -> Callable:
+    """Check the input's trailing shape and run ``kernel(x, NumpyArrays)`` in float64, in cache-sized blocks. The
+    conversion keeps ``kernel`` (compositions call each other's) and ``what`` / ``trailing`` (its input)."""
+
+    def decorate(kernel: Callable) -> Callable:
+        @functools.wraps(kernel)
+        def conversion(x):
             x = np.asarray(x)
             out_dtype = x.dtype if np.issubdtype(x.dtype, np.floating) else np.float64
-            check(x.shape)
+            check_shape(conversion, x.shape)
             flat = x.astype(np.float64, copy=False).reshape(-1, *trailing)
-            blocks = [flat[k : k + _NUMPY_BLOCK] for k in range(0, len(flat), _NUMPY_BLOCK)]
-            result = fn(flat, _Numpy) if len(blocks) < 2 else np.concatenate([fn(b, _Numpy) for b in blocks])
+            blocks = [flat[k : k + _BLOCK] for k in range(0, len(flat), _BLOCK)]
+            if len(blocks) < 2:  # an empty input is one (empty) block too
+                result = kernel(flat, NumpyArrays)
+            else:
+                result = np.concatenate([kernel(block, NumpyArrays) for block in blocks])
             result = result.reshape(*x.shape[: x.ndim - len(trailing)], *result.shape[1:])
             return result.astype(out_dtype, copy=False)
 
-        return wrapper
+        conversion.kernel, conversion.what, conversion.trailing = kernel, what, trailing
+        return conversion
 
     return decorate
 
@@ -212,14 +183,14 @@ def matrix_to_quat(R, xp):
 @_rotation_op("axis-angle", (3,))
 def axis_angle_to_matrix(aa, xp):
     """Axis-angle ``[..., 3]`` -> rotation matrix ``[..., 3, 3]``."""
-    return quat_to_matrix.__wrapped__(axis_angle_to_quat.__wrapped__(aa, xp), xp)
+    return quat_to_matrix.kernel(axis_angle_to_quat.kernel(aa, xp), xp)
 
 
 @_rotation_op("rotation matrix", (3, 3))
 def matrix_to_axis_angle(R, xp):
     """Rotation matrix ``[..., 3, 3]`` -> axis-angle ``[..., 3]``, angle in [0, pi] (via the quaternion, so
     accurate near pi; at exactly pi either of the two equivalent vectors)."""
-    return quat_to_axis_angle.__wrapped__(matrix_to_quat.__wrapped__(R, xp), xp)
+    return quat_to_axis_angle.kernel(matrix_to_quat.kernel(R, xp), xp)
 
 
 @_rotation_op("rotation matrix", (3, 3))
@@ -271,10 +242,10 @@ def matrix_to_euler_xyz(R, xp):
 @_rotation_op("axis-angle", (3,))
 def axis_angle_to_euler_xyz(aa, xp):
     """Axis-angle ``[..., 3]`` -> intrinsic XYZ Euler angles ``[..., 3]``."""
-    return matrix_to_euler_xyz.__wrapped__(axis_angle_to_matrix.__wrapped__(aa, xp), xp)
+    return matrix_to_euler_xyz.kernel(axis_angle_to_matrix.kernel(aa, xp), xp)
 
 
 @_rotation_op("Euler angles", (3,))
 def euler_xyz_to_axis_angle(euler, xp):
     """Intrinsic XYZ Euler angles ``[..., 3]`` -> axis-angle ``[..., 3]``, angle in [0, pi]."""
-    return matrix_to_axis_angle.__wrapped__(euler_xyz_to_matrix.__wrapped__(euler, xp), xp)
+    return matrix_to_axis_angle.kernel(euler_xyz_to_matrix.kernel(euler, xp), xp)

@@ -29,6 +29,7 @@ import typer
 
 from advdex_common.cli import emit, note, paths_from_args_or_stdin, progress
 from advdex_common.errors import InputError
+from advdex_common.rotations import quat_to_matrix
 
 DEFAULT_BATCH = 64
 PRED_SUFFIX = ".pred.zarr"
@@ -58,8 +59,6 @@ def object_points_at(points: np.ndarray, pose: np.ndarray | None) -> np.ndarray:
     = position + quaternion w-first, or, without poses, as they are (the store frame at the episode's start)."""
     if pose is None:
         return points.astype(np.float32, copy=False)
-    from advdex_common.rotations import quat_to_matrix
-
     rotation = quat_to_matrix(pose[:, 3:].astype(np.float64))  # (M, 3, 3)
     moved = np.einsum("mij,mpj->mpi", rotation, points.astype(np.float64)) + pose[:, None, :3]
     return moved.astype(np.float32)
@@ -160,8 +159,8 @@ def predict_store(
         if not store.has_images:
             raise InputError(f"{store_url}: the store has no data/image; the checkpoint's policy needs one image per "
                              "frame (both backbones read the image)")  # fmt: skip
-        from advdex_common.policy import CheckpointPolicy, load_checkpoint
-        from advdex_common.policy.device import pick_device
+        from advdex_policy import CheckpointPolicy, load_checkpoint
+        from advdex_policy.device import pick_device
 
         target = pick_device(device)
         policy = CheckpointPolicy(load_checkpoint(ckpt, use_ema=True), seed=seed, device=target)

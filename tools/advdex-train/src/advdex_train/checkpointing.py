@@ -1,4 +1,4 @@
-"""Training checkpoints (docs/policy.md, "Checkpoints"): the policy's checkpoint (advdex_common.policy.save_checkpoint,
+"""Training checkpoints (docs/policy.md, "Checkpoints"): the policy's checkpoint (advdex_policy.save_checkpoint,
 written to a temporary sibling and renamed into place) plus ``training_state/`` and ``metrics.jsonl``.
 
 training_state/ holds ``optimizer.safetensors`` (every tensor of the AdamW state, as ``<param>.<name>``) and
@@ -18,9 +18,9 @@ import torch
 from safetensors.torch import save_file
 
 from advdex_common.errors import InputError
-from advdex_common.loaders import load_json, load_safetensors
-from advdex_common.policy import AdvDexPolicy, load_checkpoint, save_checkpoint
-from advdex_common.policy.checkpoint import EMA_PREFIX, check_shapes
+from advdex_common.loaders import load_json
+from advdex_policy import AdvDexPolicy, load_checkpoint, save_checkpoint
+from advdex_policy.checkpoint import EMA_PREFIX, check_shapes, load_safetensors
 
 STATE_FORMAT = "advdex-training-state"
 _STATE_KEYS = {"step", "param_groups", "scheduler"}

@@ -9,8 +9,8 @@ from dataclasses import dataclass
 import torch
 import torch.distributed as dist
 
-from advdex_common.policy.device import pick_device
 from advdex_common.threads import core_share, omp_threads
+from advdex_policy.device import pick_device
 
 
 @dataclass(frozen=True)

@@ -11,8 +11,8 @@ import torch
 from advdex_common.errors import InputError
 from advdex_common.files import write_atomic
 from advdex_common.loaders import load_npz
-from advdex_common.policy import load_checkpoint
-from advdex_common.policy.device import pick_device
+from advdex_policy import load_checkpoint
+from advdex_policy.device import pick_device
 from advdex_train.config import MixtureEntry
 from advdex_train.data import read_windows
 from advdex_train.diagnostics import linear_probe, silhouette, single_threaded

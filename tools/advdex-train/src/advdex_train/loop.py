@@ -21,7 +21,7 @@ from torch.nn.parallel import DistributedDataParallel
 
 from advdex_common.cli import note
 from advdex_common.errors import InputError
-from advdex_common.policy import AdvDexPolicy, PolicyConfig, dann_lambda, load_checkpoint
+from advdex_policy import AdvDexPolicy, PolicyConfig, dann_lambda, load_checkpoint
 from advdex_train import checkpointing, distributed
 from advdex_train.config import MixtureEntry, TrainConfig
 from advdex_train.data import StepBatches, draw, loader, read_windows

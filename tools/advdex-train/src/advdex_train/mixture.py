@@ -12,9 +12,9 @@ import torch
 
 from advdex_common.cli import note
 from advdex_common.errors import InputError
-from advdex_common.policy import combine_stats, inverse_frequency_weights
 from advdex_common.store import WindowDataset, masked_stats, open_store, split_episodes
 from advdex_common.store.actions import relative_stats
+from advdex_policy import combine_stats, inverse_frequency_weights
 from advdex_train.config import MixtureEntry
 
 UNUSED_DOMAIN = "(unused)"  # the second discriminator class of a single-domain mixture

@@ -11,7 +11,6 @@ from rich.console import Console
 from advdex_common.cli import emit, fail, note, paths_from_args_or_stdin, run_cli, stderr
 from advdex_common.errors import InputError
 from advdex_common.files import check_new, write_json
-from hand_metrics import evaluate
 from hand_metrics.report import default_report_path, rich_baseline_table, rich_table, write_markdown, write_plot
 
 EXIT_INVALID = 3  # predictions with NaN / Inf, without --allow-invalid
@@ -51,6 +50,8 @@ def hand_metrics(
     report = out if out is not None or json_out else default_report_path(sources[0])
     for path in (report, markdown, plot):
         check_new(path, overwrite)
+
+    from hand_metrics import evaluate  # zarr and scipy: not imported for --help
 
     summaries = [evaluate(s, bootstrap=bootstrap, seed=seed, name=n) for s, n in zip(sources, labels, strict=True)]
     payload = summaries[0] if len(summaries) == 1 else summaries

@@ -9,6 +9,7 @@ import numpy as np
 
 from advdex_common.errors import InputError
 from advdex_common.jaas import FINGER_JOINTS, HAND_DIM, HANDS, WRIST_R6D, hands_present
+from advdex_common.kinematics import jaas_keypoints, keypoint_mask
 from advdex_common.loaders import load_npz
 from advdex_common.predictions import PredictionStore, open_predictions
 from advdex_common.units import MAX_TRANSLATION_M
@@ -184,8 +185,6 @@ def from_prediction_store(store: PredictionStore) -> HandKeypoints:
     keypoints use the mask of the chunk's first frame. A hand whose state has an all-zero wrist rotation is one
     the state does not hold (masked slots carry 0, and no rotation is all zeros): its state is NaN, not a hand
     collapsed onto the origin."""
-    from advdex_common.kinematics import jaas_keypoints, keypoint_mask  # imports torch: only for JAAS input
-
     pred, gt, state = (x.astype(np.float64) for x in (store.pred, store.gt, store.state))
     held = _per_hand(state)[..., WRIST_R6D].any(-1)  # (M, 2)
     valid = np.asarray(keypoint_mask(store.mask), bool)

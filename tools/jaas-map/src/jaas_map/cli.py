@@ -1,21 +1,19 @@
-"""The ``jaas-map`` command: convert trajectories into JAAS stores, and inspect, validate and merge stores."""
+"""The ``jaas-map`` command: convert trajectories into JAAS stores, and inspect, validate and merge stores.
+
+Each command imports what it runs (zarr, scipy, pyarrow...) in its body, so ``jaas-map --help`` loads typer only."""
 
 from __future__ import annotations
 
 import json
+import math
 import sys
 from enum import StrEnum
 from typing import Annotated
 
-import numpy as np
 import typer
 
 from advdex_common.cli import emit, paths_from_args_or_stdin, run_cli, stderr
 from advdex_common.errors import InputError
-from advdex_common.store import merge_stores, open_store
-from jaas_map.convert import ConvertOptions, convert
-from jaas_map.examples import FORMATS, write_examples
-from jaas_map.inspect_store import coverage_table, overview_table, stats_table, summarize
 
 COMMANDS = ("convert", "inspect", "validate", "merge", "example", "keypoints", "export")
 EXPORT_FORMATS = ("diffusion_policy", "lerobot")
@@ -79,9 +77,11 @@ def convert_command(
     ee_link: Annotated[str | None, typer.Option(help="the URDF link whose pose is the wrist (with --urdf)")] = None,
 ) -> None:
     """Convert trajectories into one JAAS store and print its path."""
+    from jaas_map.convert import ConvertOptions, convert
+
     if fps is not None and not fps > 0:
         raise InputError(f"--fps must be positive, got {fps}")
-    if not (np.isfinite(scale) and scale > 0):
+    if not (math.isfinite(scale) and scale > 0):
         raise InputError(f"--scale must be a positive number, got {scale}")
     if image_size is not None and image_size < 1:
         raise InputError(f"--image-size must be a positive number of pixels, got {image_size}")
@@ -104,6 +104,9 @@ def inspect_command(
     stats: Annotated[bool, typer.Option(help="also print per-slot statistics")] = False,
 ) -> None:
     """Summarise a store: episodes, frames, domains, tasks, mask coverage, stats, streams."""
+    from advdex_common.store import open_store
+    from jaas_map.inspect_store import coverage_table, overview_table, stats_table, summarize
+
     for url in paths_from_args_or_stdin([store] if store else None):
         summary = summarize(open_store(url))
         if as_json:
@@ -123,6 +126,8 @@ def validate_command(
 ) -> None:
     """Check a store against the format, decode every chunk and check every float is finite; exit 0 and print
     its path, or exit 2 saying what is wrong (store, array, chunk or first bad index)."""
+    from advdex_common.store import open_store
+
     for url in paths_from_args_or_stdin([store] if store else None):
         with open_store(url) as opened:
             if not quick:
@@ -138,6 +143,8 @@ def merge_command(
     drop_partial: Annotated[bool, typer.Option(help="leave out optional arrays only some inputs have")] = False,
 ) -> None:
     """Concatenate stores of the same JAAS version into one (statistics recomputed)."""
+    from advdex_common.store import merge_stores
+
     urls = paths_from_args_or_stdin(stores)
     provenance = {"tool": "jaas-map merge", "inputs": urls}
     emit(merge_stores(urls, out, overwrite=overwrite, provenance=provenance, drop_partial=drop_partial))
@@ -150,7 +157,8 @@ def keypoints_command(
     overwrite: Annotated[bool, typer.Option(help="replace an existing --out")] = False,
 ) -> None:
     """Write the 21 keypoints per hand of every frame (metres, OpenPose order, NaN where masked) to an .npz."""
-    from jaas_map.keypoints import write_keypoints  # imports torch: only for this command
+    from advdex_common.store import open_store
+    from jaas_map.keypoints import write_keypoints
 
     emit(write_keypoints(open_store(_one_store(store)), out, overwrite=overwrite))
 
@@ -165,6 +173,7 @@ def export_command(
     overwrite: Annotated[bool, typer.Option(help="replace an existing --out")] = False,
 ) -> None:
     """Write a store in another toolkit's format and print its path."""
+    from advdex_common.store import open_store
     from jaas_map.export.diffusion_policy import export_diffusion_policy
     from jaas_map.export.lerobot import export_lerobot
 
@@ -182,6 +191,8 @@ def example_command(
     frames: Annotated[int, typer.Option(help="frames per episode")] = 40,
 ) -> None:
     """Write small synthetic example episodes in a native input format and print their paths."""
+    from jaas_map.examples import FORMATS, write_examples
+
     if fmt not in FORMATS:
         raise InputError(f"unknown example format {fmt!r}; expected one of {', '.join(FORMATS)}")
     if n < 1 or frames < 1:

@@ -1,4 +1,4 @@
-"""``--policy scripted``: the planner as a Policy (advdex_common.policy.Policy), with privileged state from the
+"""``--policy scripted``: the planner as a Policy (advdex_policy.Policy), with privileged state from the
 env (the runner's ``bind_env`` hook)."""
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """The built-in policies: hold (the trivial baseline), random (the sanity floor), replay (a store's demonstrations
 played back) and checkpoints (the trained model).
 
-A policy is anything with advdex_common.policy's ``Policy`` interface: ``reset(task, instruction)`` and
+A policy is anything with advdex_policy's ``Policy`` interface: ``reset(task, instruction)`` and
 ``act(observation) -> (chunk (H, 108), mask (108,) or (H, 108))``. The runner also calls two optional hooks when
 a policy has them: ``reseed(seed)`` before every trial (a per-trial seed, so a trial's actions do not depend on
 the trials before it in the same worker) and ``bind_env(env)`` after every ``env.reset`` (privileged access to
@@ -22,8 +22,8 @@ from advdex_eval.runner.registry import PolicyContext
 
 
 def checkpoint_policy(context: PolicyContext, path: str):
-    """The trained model of a checkpoint directory (advdex_common.policy.CheckpointPolicy)."""
-    from advdex_common.policy import CheckpointPolicy
+    """The trained model of a checkpoint directory (advdex_policy.CheckpointPolicy)."""
+    from advdex_policy import CheckpointPolicy
 
     return CheckpointPolicy(path, seed=context.seed)
 

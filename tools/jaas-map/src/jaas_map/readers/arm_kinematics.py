@@ -15,7 +15,7 @@ class ArmChain:
     """The serial chain from the URDF's root link to ``ee_link``."""
 
     def __init__(self, urdf: str, ee_link: str):
-        import pytorch_kinematics as pk
+        import pytorch_kinematics as pk  # with torch, seconds to import: only a conversion with --urdf pays them
         import torch
 
         try:

@@ -9,10 +9,10 @@ from torch import nn
 
 from advdex_common.errors import InputError
 from advdex_common.jaas import JAAS_DIM
-from advdex_common.policy.adversary import DomainDiscriminator, grl
-from advdex_common.policy.backbone import build_backbone
-from advdex_common.policy.config import PolicyConfig
-from advdex_common.policy.diffusion import (
+from advdex_policy.adversary import DomainDiscriminator, grl
+from advdex_policy.backbone import build_backbone
+from advdex_policy.config import PolicyConfig
+from advdex_policy.diffusion import (
     cosine_alphas_cumprod,
     ddim_sample,
     ddpm_noising,
@@ -20,8 +20,8 @@ from advdex_common.policy.diffusion import (
     flow_noising,
     flow_times,
 )
-from advdex_common.policy.dit import ActionExpert
-from advdex_common.policy.normalizer import Normalizer
+from advdex_policy.dit import ActionExpert
+from advdex_policy.normalizer import Normalizer
 
 
 def masked_mse(pred: torch.Tensor, target: torch.Tensor, active: torch.Tensor) -> torch.Tensor:

@@ -7,10 +7,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-from tests.common.policy_stats import synthetic_policy_stats
+from tests.policy.policy_stats import synthetic_policy_stats
 
 from advdex_common.errors import InputError
-from advdex_common.policy import AdvDexPolicy, PolicyConfig, load_checkpoint, save_checkpoint
+from advdex_policy import AdvDexPolicy, PolicyConfig, load_checkpoint, save_checkpoint
 
 transformers = pytest.importorskip("transformers")
 

@@ -11,8 +11,8 @@ import torch
 
 from advdex_common.errors import InputError
 from advdex_common.jaas import JAAS_DIM
-from advdex_common.policy.checkpoint import load_checkpoint
-from advdex_common.policy.model import AdvDexPolicy
+from advdex_policy.checkpoint import load_checkpoint
+from advdex_policy.model import AdvDexPolicy
 
 
 @runtime_checkable

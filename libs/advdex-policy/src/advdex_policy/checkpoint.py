@@ -18,19 +18,30 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 import torch
-from safetensors.torch import save_file
+from safetensors.torch import load_file, save_file
 
 from advdex_common.errors import InputError
 from advdex_common.jaas import JAAS_VERSION
-from advdex_common.loaders import load_json, load_safetensors
-from advdex_common.policy.config import PolicyConfig
-from advdex_common.policy.model import AdvDexPolicy
+from advdex_common.loaders import error_reason, load_json
 from advdex_common.store.layout import STORE_VERSION
+from advdex_policy.config import PolicyConfig
+from advdex_policy.model import AdvDexPolicy
 
 FORMAT = "advdex-checkpoint"
 VERSION = 1
 EMA_PREFIX = "ema."
 REQUIRED = ("config.json", "model.safetensors", "stats.json", "domains.json", "metrics.jsonl")
+
+
+def load_safetensors(path: str | os.PathLike, device: str = "cpu") -> dict[str, torch.Tensor]:
+    """The tensors of a ``.safetensors`` file; InputError when it is missing, truncated or not one."""
+    path = os.fspath(path)
+    try:
+        return load_file(path, device=device)
+    except FileNotFoundError:
+        raise InputError(f"{path}: file not found") from None
+    except Exception as err:  # SafetensorError, OSError, header JSON errors
+        raise InputError(f"{path}: not a readable .safetensors file ({error_reason(err)})") from None
 
 
 def save_checkpoint(

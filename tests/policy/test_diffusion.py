@@ -8,7 +8,7 @@ import math
 import pytest
 import torch
 
-from advdex_common.policy.diffusion import (
+from advdex_policy.diffusion import (
     cosine_alphas_cumprod,
     ddim_sample,
     ddim_timesteps,

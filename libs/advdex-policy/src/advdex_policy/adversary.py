@@ -9,7 +9,7 @@ from collections.abc import Sequence
 import torch
 from torch import nn
 
-from advdex_common.policy.layers import xavier_init
+from advdex_policy.layers import xavier_init
 
 
 class _GradientReversal(torch.autograd.Function):

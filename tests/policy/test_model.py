@@ -6,15 +6,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-from tests.common.policy_stats import synthetic_policy_stats
+from tests.policy.policy_stats import synthetic_policy_stats
 from torch import nn
 from torch.utils.flop_counter import FlopCounterMode
 
 from advdex_common.errors import InputError
-from advdex_common.policy import AdvDexPolicy, Normalizer, PolicyConfig, combine_stats, count_flops, text
-from advdex_common.policy.normalizer import STD_FLOOR
-from advdex_common.policy.text import SentenceEncoder
 from advdex_common.store import masked_stats
+from advdex_policy import AdvDexPolicy, Normalizer, PolicyConfig, combine_stats, count_flops, text
+from advdex_policy.normalizer import STD_FLOOR
+from advdex_policy.text import SentenceEncoder
 
 DOMAINS = ["human_glove", "dexh13"]
 HEADS = [("dit", "ddpm"), ("causal", "ddpm"), ("dit", "flow")]
@@ -96,7 +96,7 @@ def test_masked_slots_and_padded_steps_do_not_change_the_loss(head, objective):
 
 
 def test_loss_is_the_mean_over_active_slots():
-    from advdex_common.policy.model import masked_mse
+    from advdex_policy.model import masked_mse
 
     pred, target = torch.randn(2, 3, 5), torch.randn(2, 3, 5)
     active = torch.rand(2, 3, 5) > 0.5
@@ -243,7 +243,7 @@ def test_spatial_softmax_keypoints_are_where_the_map_peaks():
     """The keypoint of a feature map is its softmax-weighted mean position: with a map that is the image itself
     (a 1 x 1 readout for the CNN) and a sharp softmax, the centre of the one bright square, in [-1, 1] from the
     left / top edge; moving the square moves its keypoint with it."""
-    from advdex_common.policy.backbone import KeypointTokens
+    from advdex_policy.backbone import KeypointTokens
 
     tokens = KeypointTokens(8, 1)
     tokens.cnn = nn.Conv2d(3, 1, 1)

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 import torch
 import torch.nn.functional as F
-from tests.common.policy_stats import synthetic_policy_stats
+from tests.policy.policy_stats import synthetic_policy_stats
 
-from advdex_common.policy import AdvDexPolicy, PolicyConfig, dann_lambda, grl, inverse_frequency_weights
+from advdex_policy import AdvDexPolicy, PolicyConfig, dann_lambda, grl, inverse_frequency_weights
 
 DOMAINS = ["human_glove", "dexh13", "gripper"]
 

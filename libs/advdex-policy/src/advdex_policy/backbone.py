@@ -18,9 +18,9 @@ import torch.nn.functional as F
 from torch import nn
 
 from advdex_common.errors import InputError
-from advdex_common.policy.config import PolicyConfig
-from advdex_common.policy.layers import Block, xavier_init
-from advdex_common.policy.text import SentenceEncoder, quiet_transformers
+from advdex_policy.config import PolicyConfig
+from advdex_policy.layers import Block, xavier_init
+from advdex_policy.text import SentenceEncoder, quiet_transformers
 
 
 def check_images(images: torch.Tensor) -> None:

@@ -12,8 +12,8 @@ import torch
 from torch import nn
 
 from advdex_common.jaas import JAAS_DIM
-from advdex_common.policy.config import PolicyConfig
-from advdex_common.policy.layers import Attention, mlp, sinusoid, xavier_init
+from advdex_policy.config import PolicyConfig
+from advdex_policy.layers import Attention, mlp, sinusoid, xavier_init
 
 FREQ_DIM = 256  # DiT's sinusoid width for the timestep
 

@@ -27,13 +27,13 @@ API summary::
 so D_psi is a monitor and "w/o Adv" runs report the same diagnostics.
 """
 
-from advdex_common.policy.adversary import DomainDiscriminator, dann_lambda, grl, inverse_frequency_weights
-from advdex_common.policy.checkpoint import load_checkpoint, save_checkpoint
-from advdex_common.policy.config import PolicyConfig
-from advdex_common.policy.flops import count_flops
-from advdex_common.policy.interface import CheckpointPolicy, Policy
-from advdex_common.policy.model import AdvDexPolicy
-from advdex_common.policy.normalizer import Normalizer, combine_stats
+from advdex_policy.adversary import DomainDiscriminator, dann_lambda, grl, inverse_frequency_weights
+from advdex_policy.checkpoint import load_checkpoint, save_checkpoint
+from advdex_policy.config import PolicyConfig
+from advdex_policy.flops import count_flops
+from advdex_policy.interface import CheckpointPolicy, Policy
+from advdex_policy.model import AdvDexPolicy
+from advdex_policy.normalizer import Normalizer, combine_stats
 
 __all__ = [
     "AdvDexPolicy",

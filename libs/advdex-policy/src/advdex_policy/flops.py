@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from advdex_common.errors import InputError
 from advdex_common.jaas import JAAS_DIM
-from advdex_common.policy.config import PolicyConfig
-from advdex_common.policy.dit import FREQ_DIM
+from advdex_policy.config import PolicyConfig
+from advdex_policy.dit import FREQ_DIM
 
 
 def _linear(rows: int, fan_in: int, fan_out: int) -> int:

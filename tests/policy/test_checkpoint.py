@@ -13,7 +13,9 @@ import torch
 from torch.utils.data import default_collate
 
 from advdex_common.errors import InputError
-from advdex_common.policy import (
+from advdex_common.store import Episode, WindowDataset, write_store
+from advdex_common.store.actions import policy_stats
+from advdex_policy import (
     AdvDexPolicy,
     CheckpointPolicy,
     Policy,
@@ -21,9 +23,7 @@ from advdex_common.policy import (
     load_checkpoint,
     save_checkpoint,
 )
-from advdex_common.policy.checkpoint import _digest
-from advdex_common.store import Episode, WindowDataset, write_store
-from advdex_common.store.actions import policy_stats
+from advdex_policy.checkpoint import _digest
 
 DOMAINS = ["dexh13", "human_glove"]
 STEPS = 400
