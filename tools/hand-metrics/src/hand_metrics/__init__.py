@@ -1,26 +1,26 @@
 """hand-metrics: d_h-o, MPJPE, MWTE and PCK-AUC for predicted hand trajectories, beside the hold-still baseline.
 
-``evaluate(source)`` is the API the other tools call; ``hand-metrics`` (``hand_metrics.cli``) is its CLI.
+``evaluate(source)`` is the API the other tools call; ``hand-metrics`` (``hand_metrics.cli``) is its CLI. The
+names below are imported from their modules on first use (PEP 562), so that ``hand-metrics --help``, which
+imports this package, loads neither zarr nor scipy.
 """
 
 from __future__ import annotations
 
-import os
+import importlib
 
-from advdex_common.predictions import PredictionStore
-from hand_metrics.inputs import HandKeypoints, from_arrays, load
-from hand_metrics.metrics import HEADLINE, evaluate_keypoints
+_MODULES = {
+    "HEADLINE": "hand_metrics.metrics",
+    "HandKeypoints": "hand_metrics.inputs",
+    "evaluate": "hand_metrics.metrics",
+    "from_arrays": "hand_metrics.inputs",
+    "load": "hand_metrics.inputs",
+}
 
-__all__ = ["HEADLINE", "HandKeypoints", "evaluate", "from_arrays", "load"]
+__all__ = sorted(_MODULES)
 
 
-def evaluate(
-    source: str | os.PathLike | PredictionStore | HandKeypoints,
-    *,
-    bootstrap: int = 1000,
-    seed: int = 0,
-    name: str | None = None,
-) -> dict:
-    """Every metric of one input (a prediction store path / URL / object, a keypoint file ``*.npz``, or
-    ``from_arrays(...)``) as the JSON summary ``hand-metrics --json`` prints."""
-    return evaluate_keypoints(load(source), bootstrap=bootstrap, seed=seed, name=name)
+def __getattr__(name: str):
+    if name not in _MODULES:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(importlib.import_module(_MODULES[name]), name)

@@ -51,7 +51,7 @@ def hand_metrics(
     for path in (report, markdown, plot):
         check_new(path, overwrite)
 
-    from hand_metrics import evaluate  # zarr and scipy: not imported for --help
+    from hand_metrics.metrics import evaluate  # zarr and scipy: not imported for --help
 
     summaries = [evaluate(s, bootstrap=bootstrap, seed=seed, name=n) for s, n in zip(sources, labels, strict=True)]
     payload = summaries[0] if len(summaries) == 1 else summaries

@@ -8,15 +8,17 @@ figures), so the bootstrap resamples those sums with multinomial weights instead
 
 from __future__ import annotations
 
+import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 
 from advdex_common.jaas import FINGERS
+from advdex_common.predictions import PredictionStore
 from hand_metrics import baseline
 from hand_metrics.distance import min_distances
-from hand_metrics.inputs import N_KEYPOINTS, HandKeypoints
+from hand_metrics.inputs import N_KEYPOINTS, HandKeypoints, load
 from hand_metrics.procrustes import align
 
 THRESHOLDS_MM = np.linspace(0.0, 50.0, 100)
@@ -240,6 +242,18 @@ def _explain_nulls(null_reasons: dict, data: HandKeypoints, values: dict, no_bas
             null_reasons.setdefault(key, "no valid entries (every keypoint masked or every sample invalid)")
     if no_baseline:
         null_reasons["baseline"] = no_baseline
+
+
+def evaluate(
+    source: str | os.PathLike | PredictionStore | HandKeypoints,
+    *,
+    bootstrap: int = 1000,
+    seed: int = 0,
+    name: str | None = None,
+) -> dict:
+    """Every metric of one input (a prediction store path / URL / object, a keypoint file ``*.npz``, or
+    ``from_arrays(...)``) as the JSON summary ``hand-metrics --json`` prints."""
+    return evaluate_keypoints(load(source), bootstrap=bootstrap, seed=seed, name=name)
 
 
 def evaluate_keypoints(data: HandKeypoints, *, bootstrap: int = 1000, seed: int = 0, name: str | None = None) -> dict:
