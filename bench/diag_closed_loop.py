@@ -1,0 +1,215 @@
+"""Why a trained policy fails in closed loop: two diagnostics behind docs/policy.md, "Closed loop still fails".
+
+``takeover`` (DAgger with the scripted planner as the expert): from each episode's own initial state the
+checkpoint drives for K control steps (K uniform in [KMIN, KMAX], seeded per episode and round), then the planner
+takes over from the state reached; the planner's part is written as a demonstration (.npz, the demos format) when
+it succeeds. ``jaas-map --from dexh13`` turns the folder into a store to train on beside the original demos.
+
+``oracle-store`` / ``oracle-trials`` (is it localisation?): a copy of a store whose state carries the target
+object's position in the left wrist's translation slots (unused by a right hand), and closed-loop trials whose
+state is given that position from the simulator. A policy trained so knows where the target is without vision.
+
+    uv run python bench/diag_closed_loop.py takeover CKPT STORE OUT_DIR [--rounds 1] [--kmin 5] [--kmax 50]
+    uv run python bench/diag_closed_loop.py oracle-store STORE OUT_STORE
+    uv run python bench/diag_closed_loop.py oracle-trials CKPT [--trials 20] [--origins STORE]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import zarr
+
+ORACLE = slice(54, 57)  # left.wrist translation: free in a right-hand store
+STEP = 8  # chunk steps executed per call, as trials --replan 8
+
+
+class Takeover:
+    """The learner for the first K steps, then the scripted planner from the state it reached."""
+
+    needs_image = True
+
+    def __init__(self, learner, expert, kmin: int, kmax: int):
+        self.learner, self.expert, self.kmin, self.kmax = learner, expert, kmin, kmax
+        self.rng, self.round = np.random.default_rng(0), 0
+
+    def reseed(self, seed: int) -> None:
+        seed = int(np.random.SeedSequence([seed, self.round]).generate_state(1)[0])
+        self.rng = np.random.default_rng(seed)
+        self.learner.reseed(seed)
+        self.expert.reseed(seed)
+
+    def bind_env(self, env) -> None:
+        self.expert.bind_env(env)
+
+    def reset(self, task: str, instruction: str) -> None:
+        self.task, self.instruction = task, instruction
+        self.learner.reset(task, instruction)
+        self.k, self.given, self.switched = int(self.rng.integers(self.kmin, self.kmax + 1)), 0, False
+
+    def act(self, observation):
+        if self.given < self.k:
+            chunk, mask = self.learner.act(observation)
+            rows = min(len(chunk), STEP, self.k - self.given)
+            self.given += rows
+            return chunk[:rows], np.broadcast_to(mask, chunk.shape)[:rows]
+        if not self.switched:
+            self.expert.reset(self.task, self.instruction)
+            self.switched = True
+        return self.expert.act(observation)
+
+
+class FromSwitch:
+    """The demonstration recorder from the takeover on; its first frame has no command before it."""
+
+    def __init__(self, recorder, policy: Takeover):
+        self.recorder, self.policy = recorder, policy
+
+    def begin(self, trial) -> None:
+        self.count = 0
+        self.recorder.begin(trial)
+
+    def __call__(self, env) -> None:
+        if self.count == self.policy.k:
+            command, env.command = env.command, None
+            self.recorder(env)
+            env.command = command
+        elif self.count > self.policy.k:
+            self.recorder(env)
+        self.count += 1
+
+
+class Oracle:
+    """A checkpoint policy whose state carries the target's position (ORACLE slots), from the simulator."""
+
+    needs_image = True
+
+    def __init__(self, inner):
+        self.inner = inner
+
+    def reseed(self, seed: int) -> None:
+        self.inner.reseed(seed)
+
+    def bind_env(self, env) -> None:
+        self.env = env
+
+    def reset(self, task: str, instruction: str) -> None:
+        self.inner.reset(task, instruction)
+
+    def act(self, observation):
+        state, mask = np.array(observation["state"], np.float32), np.array(observation["state_mask"], bool)
+        state[ORACLE], mask[ORACLE] = self.env.object_pose(self.env.info["target"])[:3], True
+        chunk, chunk_mask = self.inner.act({"image": observation["image"], "state": state, "state_mask": mask,
+                                            "instruction": observation["instruction"], "time": observation["time"]})  # fmt: skip
+        chunk_mask = np.array(chunk_mask)
+        chunk_mask[..., 54:] = False  # the left hand is the oracle's, not a command
+        return chunk, chunk_mask
+
+
+def policies(ckpt: str, task: str):
+    from advdex_eval.runner.registry import PolicyContext, build_policy, resolve_policy
+
+    return build_policy(resolve_policy(ckpt), PolicyContext("dexh13", (task,), 10.0, 0))
+
+
+def takeover(args) -> None:
+    from advdex_common.store import open_store
+    from advdex_eval.demo_recorder import Recorder, RecordSettings
+    from advdex_eval.env import TaskEnv
+    from advdex_eval.planner.policy import ScriptedPolicy
+    from advdex_eval.replay import replay_plan
+    from advdex_eval.runner.execute import run_trial
+    from advdex_eval.runner.plan import Trial
+    from advdex_eval.runner.registry import PolicyContext
+
+    plan, variant = replay_plan(open_store(args.store), None)
+    task = plan[0].spec.task
+    expert = ScriptedPolicy(PolicyContext("dexh13", (task,), 10.0, 0))
+    policy = Takeover(policies(args.ckpt, task), expert, args.kmin, args.kmax)
+    args.out.mkdir(parents=True, exist_ok=True)
+    config = SimpleNamespace(watch_argument=RecordSettings(str(args.out), "glove", "dexh13"), control_hz=10.0,
+                             image_size=args.image_size)  # fmt: skip
+    watcher = FromSwitch(Recorder(config), policy)
+    env = TaskEnv(task, embodiment="dexh13", variant=variant, image_size=args.image_size)
+    kept = 0
+    for r in range(args.rounds):
+        policy.round = r
+        for trial in plan:
+            number = 1000 * (r + 1) + trial.number  # file names apart from the originals'
+            watcher.begin(Trial(number, number, trial.spec))
+            record = run_trial(env, policy, Trial(number, number, trial.spec), replan=STEP, watch=watcher)
+            kept += "file" in watcher.recorder.finish(record)
+            print(f"round {r} episode {trial.number} k={policy.k} {record['status']}", flush=True)
+    env.close()
+    print(f"kept {kept} of {args.rounds * len(plan)} takeovers in {args.out}")
+
+
+def oracle_store(args) -> None:
+    with tempfile.TemporaryDirectory() as tmp:
+        copy = Path(tmp) / "copy.jaas.zarr"
+        shutil.copytree(args.store, copy)
+        data = zarr.open_group(str(copy), mode="r+")["data"]
+        jaas, mask, pose = data["jaas"][:], data["jaas_mask"][:], data["object_pose"][:]
+        jaas[:, ORACLE], mask[:, ORACLE] = pose[:, :3], True
+        data["jaas"][:], data["jaas_mask"][:] = jaas, mask
+        # merge rewrites the store with its stats recomputed over the new slots
+        subprocess.run(["jaas-map", "merge", str(copy), "--out", str(args.out)], check=True, stdout=subprocess.DEVNULL)
+    print(args.out)
+
+
+def oracle_trials(args) -> None:
+    from advdex_eval import tasks as registry
+    from advdex_eval.env import TaskEnv
+    from advdex_eval.runner.execute import run_trial
+    from advdex_eval.runner.plan import build_plan
+
+    if args.origins:
+        from advdex_common.store import open_store
+        from advdex_eval.replay import replay_plan
+
+        plan, variant = replay_plan(open_store(args.origins), args.trials)
+    else:
+        variant = "default"
+        plan = build_plan([args.task], args.trials, lambda t: registry.protocol(t, seed=0, variant=variant))
+    policy = Oracle(policies(args.ckpt, args.task))
+    env = TaskEnv(args.task, embodiment="dexh13", variant=variant, image_size=args.image_size)
+    wins = 0
+    for trial in plan:
+        record = run_trial(env, policy, trial, replan=STEP)
+        wins += record["success"]
+        print(trial.number, record["status"], record["reason"] or "", flush=True)
+    env.close()
+    print(f"success {wins}/{len(plan)}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    commands = parser.add_subparsers(dest="command", required=True)
+    p = commands.add_parser("takeover")
+    p.add_argument("ckpt"), p.add_argument("store"), p.add_argument("out", type=Path)
+    p.add_argument("--rounds", type=int, default=1)
+    p.add_argument("--kmin", type=int, default=5)
+    p.add_argument("--kmax", type=int, default=50)
+    p.add_argument("--image-size", type=int, default=48)
+    p = commands.add_parser("oracle-store")
+    p.add_argument("store"), p.add_argument("out", type=Path)
+    p = commands.add_parser("oracle-trials")
+    p.add_argument("ckpt")
+    p.add_argument("--trials", type=int, default=20)
+    p.add_argument("--origins", help="a store: its episodes' initial states instead of the protocol")
+    p.add_argument("--task", default="grasp_single")
+    p.add_argument("--image-size", type=int, default=48)
+    args = parser.parse_args()
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    {"takeover": takeover, "oracle-store": oracle_store, "oracle-trials": oracle_trials}[args.command](args)
+
+
+if __name__ == "__main__":
+    main()
