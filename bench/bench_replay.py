@@ -20,8 +20,8 @@ from pathlib import Path
 
 TASKS = ("grasp_single", "grasp_multi", "pour_water", "push_cube", "stack_bottle", "box_doll", "press_button",
          "move_bottle", "tool_use")  # fmt: skip
-RUNS = (("dexh13", "dexh13", "dexh13"), ("gripper", "gripper", "gripper"), ("human", "mano", "mano"),
-        ("human", "mano", "dexh13"))  # (demos --embodiment, jaas-map --from, replay --embodiment)  # fmt: skip
+RUNS = (("dexh13", "dexh13", "dexh13"), ("gripper", "gripper", "gripper"), ("mano", "mano", "mano"),
+        ("mano", "mano", "dexh13"))  # (demos --embodiment, jaas-map --from, replay --embodiment)  # fmt: skip
 TARGET = 0.95  # the robots' stores, which replay commands
 
 
@@ -59,7 +59,7 @@ def main() -> None:
     os.environ.setdefault("MUJOCO_GL", "egl")
     for task in TASKS if args.tasks == "all" else args.tasks.split(","):
         for recorded, source, replayed in RUNS:
-            if args.runs != "all" and (recorded == "human") != (args.runs == "human"):
+            if args.runs != "all" and (recorded == "mano") != (args.runs == "human"):
                 continue
             print(json.dumps(ceiling(args.work, task, recorded, source, replayed, args.n, args.work / "log.txt")),
                   flush=True)  # fmt: skip

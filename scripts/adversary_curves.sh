@@ -15,8 +15,8 @@ demo() {  # NAME, then advdex-eval demos and jaas-map arguments
   advdex-eval demos --task grasp_single -n "$n" --image-size 48 --out "$out/demos/$name" --overwrite --quiet "$@" \
     | jaas-map --from "$from" --out "$out/$name.jaas.zarr" --quiet --overwrite
 }
-from=mano demo glove --embodiment human --labels glove
-from=mano demo video --embodiment human --labels video --seed 1
+from=mano demo glove --embodiment mano --labels glove
+from=mano demo video --embodiment mano --labels video --seed 1
 from=dexh13 demo dexh13 --embodiment dexh13
 from=gripper demo gripper --embodiment gripper
 for recipe in ours no-adv; do

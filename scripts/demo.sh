@@ -11,7 +11,7 @@ rm -rf "$out" && mkdir -p "$out"
 export MUJOCO_GL=${MUJOCO_GL:-egl}
 
 echo "== 1. simulated demonstrations (scripted planner), converted to JAAS stores" >&2
-advdex-eval demos --embodiment human --task grasp_single -n 3 --image-size 48 --out "$out/demos/human" --quiet \
+advdex-eval demos --embodiment mano --task grasp_single -n 3 --image-size 48 --out "$out/demos/human" --quiet \
   | jaas-map --from mano --out "$out/human.jaas.zarr" --quiet
 advdex-eval demos --embodiment dexh13 --task grasp_single -n 2 --image-size 48 --out "$out/demos/dexh13" --quiet \
   | jaas-map --from dexh13 --out "$out/dexh13.jaas.zarr" --quiet

@@ -8,6 +8,8 @@ import os
 import pytest
 from hypothesis import HealthCheck, Phase, given, settings
 
+from advdex_common.cli import EXIT_FAILED
+
 QUICK = 8
 EXAMPLES = int(os.environ.get("FUZZ_EXAMPLES", 300))
 SETTINGS = dict(
@@ -23,7 +25,7 @@ def check(result, intact_stdout: str, names: str | None = None) -> None:
     """Exit 0 with the intact result, or exit 2 with one ``error:`` line (naming ``names`` when given: the
     damaged file's path); a traceback, another exit code or a changed result fails."""
     assert "Traceback" not in result.stderr, result.stderr
-    if result.code == 3:  # hand-metrics' documented exit for NaN predictions (a diverged model), one line
+    if result.code == EXIT_FAILED:  # hand-metrics: NaN predictions (a diverged model) are an outcome, one line
         assert result.stderr.splitlines()[-1].startswith("error: ") and "contain NaN" in result.stderr
     elif result.code == 0:
         assert result.stdout == intact_stdout, "exit 0 with a changed result"

@@ -42,8 +42,7 @@ from advdex_eval.tasks import TASKS, protocol
 ROOT = Path(__file__).resolve().parents[2]
 TASK = "press_button"
 SIZE = 32
-WIDTH = {"human": None, "dexh13": 19, "gripper": 7}
-SIM = {"human": "mano", "dexh13": "dexh13", "gripper": "gripper"}
+WIDTH = {"mano": None, "dexh13": 19, "gripper": 7}
 # python -c wrapper: the CLI with the test policy registered (as a user registers a policy of their own)
 CLI = (f"{sys.executable} -c \"import sys; sys.path.insert(0, '{ROOT}'); "
        "from advdex_eval.runner.registry import register_policy; "
@@ -80,14 +79,13 @@ def cli(monkeypatch, capsys, *args: str) -> tuple[int, str, str]:
 def record_one(tmp_path: Path, embodiment: str, labels: str = "glove", seed: int = 0, k: int = 0):
     """One press_button episode recorded by the Recorder on run_trial, as a worker does; also the JAAS state of
     env.observation() at every frame. Returns (record, arrays of the file, states)."""
-    sim = SIM[embodiment]
-    domain = "human_video" if labels == "video" else demos.DOMAINS[sim]
-    context = PolicyContext(sim, (TASK,), 10.0, seed)
-    config = WorkerConfig(PolicySpec("press", TARGET), context, embodiment=sim, image_size=SIZE,
+    domain = "human_video" if labels == "video" else demos.DOMAINS[embodiment]
+    context = PolicyContext(embodiment, (TASK,), 10.0, seed)
+    config = WorkerConfig(PolicySpec("press", TARGET), context, embodiment=embodiment, image_size=SIZE,
                           watch_argument=RecordSettings(str(tmp_path), labels, domain, True, seed))  # fmt: skip
     recorder = Recorder(config)
     make = video_env if labels == "video" else TaskEnv
-    env = make(TASK, embodiment=sim, image_size=SIZE, render=False)
+    env = make(TASK, embodiment=embodiment, image_size=SIZE, render=False)
     trial = Trial(k, k, episode_spec(TASK, seed, k))
     states = []
     recorder.begin(trial)
@@ -106,13 +104,13 @@ def record_one(tmp_path: Path, embodiment: str, labels: str = "glove", seed: int
 # --- the files --------------------------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("embodiment", ["human", "dexh13", "gripper"])
+@pytest.mark.parametrize("embodiment", ["mano", "dexh13", "gripper"])
 def test_a_file_holds_the_episode_from_the_simulator(tmp_path, embodiment):
     record, a, states = record_one(tmp_path, embodiment)
     assert record["status"] == "success" and record["file"] == "press_button-0000.npz"
     frames = record["steps"] + 1  # the reset, then the state after every control step
     assert record["frames"] == frames == len(states)
-    if embodiment == "human":
+    if embodiment == "mano":
         assert a["transl"].shape == (frames, 3) and a["global_orient"].shape == (frames, 3)
         assert a["hand_pose"].shape == (frames, 45) and a["transl"].dtype == np.float32
         assert a["tactile"].shape == (frames, 5) and "qpos" not in a
@@ -123,7 +121,7 @@ def test_a_file_holds_the_episode_from_the_simulator(tmp_path, embodiment):
     assert a["object_points"].shape == (1024, 3) and a["object_pose"].shape == (frames, 7)
     np.testing.assert_allclose(np.linalg.norm(a["object_pose"][:, 3:], axis=1), 1.0, atol=1e-5)
     assert str(a["instruction"]) == "press the red button" and str(a["task"]) == TASK and str(a["side"]) == "right"
-    assert float(a["fps"]) == 10.0 and str(a["domain"]) == demos.DOMAINS[SIM[embodiment]]
+    assert float(a["fps"]) == 10.0 and str(a["domain"]) == demos.DOMAINS[embodiment]
     np.testing.assert_allclose(a["time"], 0.1 * np.arange(frames), atol=1e-9)  # the first frame is the reset
     assert str(a["object_body"]) == "button" and a["object_pose"][-1, 2] < a["object_pose"][0, 2] - 0.008  # pressed
     assert bool(a["success"]) and int(a["episode_seed"]) == episode_spec(TASK, 0, 0).seed
@@ -134,7 +132,7 @@ def test_mano_labels_through_jaas_map_reproduce_the_simulator_state(tmp_path):
     from advdex_common.store import open_store
     from jaas_map.convert import ConvertOptions, convert
 
-    record, a, states = record_one(tmp_path, "human")
+    record, a, states = record_one(tmp_path, "mano")
     store = open_store(convert([str(tmp_path / record["file"])], str(tmp_path / "s.zarr"),
                                ConvertOptions(source="mano", quiet=True)))  # fmt: skip
     np.testing.assert_allclose(store.load("jaas")[:, :54], states[:, :54], atol=1e-5)
@@ -144,7 +142,7 @@ def test_mano_labels_through_jaas_map_reproduce_the_simulator_state(tmp_path):
 
 
 def test_tactile_is_the_fingertip_normal_force(tmp_path):
-    _, a, _ = record_one(tmp_path, "human")
+    _, a, _ = record_one(tmp_path, "mano")
     tactile = a["tactile"]
     assert (tactile >= 0).all() and not tactile[0].any()  # at home nothing touches
     assert tactile[-1, 2] > 1.0  # the middle fingertip presses the 2 N spring at the end
@@ -192,10 +190,10 @@ def test_video_demos_differ_from_glove_by_the_noise_and_jaas_map_masks_dropped_f
     from jaas_map.convert import ConvertOptions, convert
 
     for seed in range(8):  # the first seed whose episode 0 has dropped frames (they are seeded per episode)
-        video_record, video, _ = record_one(tmp_path / f"v{seed}", "human", "video", seed)
+        video_record, video, _ = record_one(tmp_path / f"v{seed}", "mano", "video", seed)
         if (~video["valid"]).any():
             break
-    glove_record, glove, _ = record_one(tmp_path / "g", "human", "glove", seed)
+    glove_record, glove, _ = record_one(tmp_path / "g", "mano", "glove", seed)
     assert len(glove["transl"]) == len(video["transl"])  # the same episode: the camera does not move the physics
     valid = video["valid"]
     assert valid.dtype == bool and valid[0] and (~valid).any()
@@ -311,19 +309,19 @@ def test_overwrite_and_keep_failures(tmp_path, monkeypatch, capsys):
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["--embodiment", "robot", "--task", TASK], "unknown embodiment 'robot'; expected one of human, dexh13"),
-        (["--embodiment", "human", "--task", "juggle"], "unknown task 'juggle'; expected one of grasp_single"),
-        (["--embodiment", "dexh13", "--task", TASK, "--labels", "video"], "--labels video is for the human hand only"),
-        (["--embodiment", "human", "--task", TASK, "--labels", "mocap"], "unknown --labels 'mocap'; expected one of"),
-        (["--embodiment", "human", "--task", "push_cube", "--objects", "unseen"],
+        (["--embodiment", "robot", "--task", TASK], "unknown embodiment 'robot'; expected one of mano, dexh13"),
+        (["--embodiment", "mano", "--task", "juggle"], "unknown task 'juggle'; expected one of grasp_single"),
+        (["--embodiment", "dexh13", "--task", TASK, "--labels", "video"], "--labels video is for the human hand"),
+        (["--embodiment", "mano", "--task", TASK, "--labels", "mocap"], "unknown --labels 'mocap'; expected one of"),
+        (["--embodiment", "mano", "--task", "push_cube", "--objects", "unseen"],
          "task 'push_cube' has no unseen_objects variant (--objects unseen); it has --env shifted; --objects unseen "
          "works for grasp_single, grasp_multi"),
-        (["--embodiment", "human", "--task", "grasp_single", "--objects", "unseen", "--env", "shifted"],
+        (["--embodiment", "mano", "--task", "grasp_single", "--objects", "unseen", "--env", "shifted"],
          "no task variant has both"),
-        (["--embodiment", "human", "--task", TASK, "--env", "moon"], "unknown --env 'moon'; expected one of default"),
-        (["--embodiment", "human", "--task", TASK, "--policy", "nope"], "unknown policy 'nope'"),
-        (["--embodiment", "human", "--task", TASK, "--control-hz", "7"], "the control rate must divide it"),
-        (["--embodiment", "human", "--task", TASK, "--max-attempts", "1"], "--max-attempts 1 is less than -n 2"),
+        (["--embodiment", "mano", "--task", TASK, "--env", "moon"], "unknown --env 'moon'; expected one of default"),
+        (["--embodiment", "mano", "--task", TASK, "--policy", "nope"], "unknown policy 'nope'"),
+        (["--embodiment", "mano", "--task", TASK, "--control-hz", "7"], "the control rate must divide it"),
+        (["--embodiment", "mano", "--task", TASK, "--max-attempts", "1"], "--max-attempts 1 is less than -n 2"),
     ],
 )  # fmt: skip
 def test_bad_input_is_one_line_and_exit_2(tmp_path, monkeypatch, capsys, args, message):
@@ -344,7 +342,7 @@ def test_help_says_which_tasks_have_which_variant():
 
 
 def test_demos_pipe_into_jaas_map_and_inspect(tmp_path):
-    demos = f"{CLI} demos --embodiment human --task {TASK} -n 2 --out d --policy press --image-size {SIZE} --workers 0"
+    demos = f"{CLI} demos --embodiment mano --task {TASK} -n 2 --out d --policy press --image-size {SIZE} --workers 0"
     result = run(f"{demos} --quiet | jaas-map --from mano --out s.zarr --quiet | jaas-map inspect --json", tmp_path)
     assert result.returncode == 0, result.stderr
     summary = json.loads(result.stdout)
@@ -367,7 +365,7 @@ def scripted_missing() -> str | None:
 
 
 @pytest.mark.parametrize(("embodiment", "source", "domain"),
-                         [("human", "mano", "human_glove"), ("dexh13", "dexh13", "dexh13"),
+                         [("mano", "mano", "human_glove"), ("dexh13", "dexh13", "dexh13"),
                           ("gripper", "gripper", "gripper")])  # fmt: skip
 def test_scripted_demos_pipe_into_jaas_map(tmp_path, embodiment, source, domain):
     if scripted_missing():
@@ -380,4 +378,4 @@ def test_scripted_demos_pipe_into_jaas_map(tmp_path, embodiment, source, domain)
     assert summary["domains"] == {domain: {"episodes": 2, "frames": summary["frames"]}}
     assert summary["tasks"]["grasp_single"]["episodes"] == 2 and summary["image"] == [SIZE, SIZE, 3]
     assert summary["object_points"] == [1024, 3] and summary["object_pose"]
-    assert summary["tactile"] == (5 if embodiment == "human" else None)
+    assert summary["tactile"] == (5 if embodiment == "mano" else None)

@@ -1,6 +1,6 @@
 """advdex-eval predict: the documented shell chain (jaas-map | advdex-train, predict | hand-metrics) and trials of
 the trained checkpoint; in process: shapes, ground truth padded at an episode's end, object points moved by
-their poses, predictions independent of --batch-size and --every, CheckpointPolicy's reseed / act_batch, and bad
+their poses, predictions independent of --batch and --every, CheckpointPolicy's reseed / act_batch, and bad
 input as one line with exit 2."""
 
 from __future__ import annotations
@@ -124,7 +124,7 @@ def test_sample_frames_every_k():
 def test_shapes_ground_truth_padding_and_object_points(toy, tmp_path, monkeypatch, capsys):
     url, ckpt = toy
     code, out, err = cli(monkeypatch, capsys, "predict", "--ckpt", ckpt, url, "--every", "2", "--out",
-                         tmp_path / "p.zarr", "--batch-size", "2", "--quiet")  # fmt: skip
+                         tmp_path / "p.zarr", "--batch", "2", "--quiet")  # fmt: skip
     assert code == 0 and out == f"{tmp_path / 'p.zarr'}\n" and err == ""
     p = open_predictions(tmp_path / "p.zarr")
     assert p.sample_episode.tolist() == [0, 0, 0, 1, 1] and p.sample_frame.tolist() == [0, 2, 4, 0, 2]
@@ -193,7 +193,7 @@ def test_bad_input_is_one_line_and_exit_2(toy, tmp_path, monkeypatch, capsys):
         ([noimg], "noimg.zarr: the store has no data/image"),
         ([url, "--horizon", "5"], "--horizon must be in 1..4 (the checkpoint's horizon), got 5"),
         ([url, "--device", "tpu"], "--device must be auto, cpu, cuda or cuda:N, got 'tpu'"),
-        ([url, "--batch-size", "0"], "--batch-size must be a positive integer, got 0"),
+        ([url, "--batch", "0"], "--batch must be a positive integer, got 0"),
         ([url, "--threads", "0"], "--threads must be a positive integer, got 0"),
         ([url, url], "Got unexpected extra argument"),
         ([url, "--out", tmp_path / "taken.zarr"], "taken.zarr exists; pass --overwrite to replace it"),

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import sys
+import traceback
 from collections.abc import Iterable
 
 import typer
@@ -12,7 +13,12 @@ from rich.console import Console
 from advdex_common.errors import InputError
 from advdex_common.signals import interrupt_on_signals
 
-EXIT_OK, EXIT_INTERNAL, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
+# docs/conventions.md, "Exit codes"
+EXIT_OK = 0
+EXIT_FAILED = 1  # the job ran and its outcome is a failure the command reports (too few demos, NaN predictions)
+EXIT_BAD_INPUT = 2
+EXIT_INTERNAL = 70  # a bug: the traceback on stderr (sysexits' EX_SOFTWARE), never mistaken for an outcome
+EXIT_INTERRUPTED = 130
 
 stderr = Console(stderr=True, highlight=False)
 
@@ -47,6 +53,9 @@ def run_cli(app: typer.Typer) -> None:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         sys.exit(EXIT_OK)
+    except Exception:
+        traceback.print_exc()
+        sys.exit(EXIT_INTERNAL)
 
 
 def paths_from_args_or_stdin(args: Iterable[str] | None) -> list[str]:

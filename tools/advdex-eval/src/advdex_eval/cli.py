@@ -11,7 +11,7 @@ from typing import Annotated
 import typer
 from rich.console import Console
 
-from advdex_common.cli import emit, note, paths_from_args_or_stdin, run_cli, stderr
+from advdex_common.cli import EXIT_INTERRUPTED, emit, note, paths_from_args_or_stdin, run_cli, stderr
 from advdex_common.errors import InputError
 from advdex_eval.demos import demos_command
 from advdex_eval.predict import predict_command
@@ -124,7 +124,7 @@ def trials(
                        shard=shard, overwrite=overwrite, quiet=quiet)  # fmt: skip
     if outcome.interrupted:
         note(f"interrupted: {outcome.summary['n_done']} of {len(mine)} trials written to {outcome.path}")
-        raise typer.Exit(130)
+        raise typer.Exit(EXIT_INTERRUPTED)
     report(outcome.summary, outcome.path, as_json=as_json, markdown=markdown, quiet=quiet)
 
 

@@ -298,15 +298,16 @@ class DemoOutcome:
 def check_request(embodiment: str, task: str, labels: str, objects: str, env: str, n: int,
                   max_attempts: int | None, control_hz: float) -> tuple[str, str, int]:  # fmt: skip
     """Validate the command line; (TaskEnv embodiment, variant, max attempts)."""
+    from advdex_eval.sim import EMBODIMENTS as SIM_EMBODIMENTS
     from advdex_eval.tasks import get_task
 
-    if embodiment not in EMBODIMENTS:
-        raise InputError(f"unknown embodiment {embodiment!r}; expected one of {', '.join(EMBODIMENTS)}")
+    if embodiment not in SIM_EMBODIMENTS:
+        raise InputError(f"unknown embodiment {embodiment!r}; expected one of {', '.join(SIM_EMBODIMENTS)}")
     get_task(task)
     if labels not in LABELS:
         raise InputError(f"unknown --labels {labels!r}; expected one of {', '.join(LABELS)}")
-    if labels == "video" and embodiment != "human":
-        raise InputError(f"--labels video is for the human hand only (poses estimated from video); "
+    if labels == "video" and embodiment != "mano":
+        raise InputError(f"--labels video is for the human hand (mano) only (poses estimated from video); "
                          f"--embodiment {embodiment} records its joint positions exactly")  # fmt: skip
     variant = variant_for(task, objects, env)
     if n < 1:
@@ -318,7 +319,7 @@ def check_request(embodiment: str, task: str, labels: str, objects: str, env: st
     if abs(ratio - round(ratio)) > 1e-9 or ratio < 1:
         raise InputError(f"--control-hz {control_hz:g}: physics runs at {PHYSICS_HZ:g} Hz, so the control rate must "
                          "divide it (e.g. 10, 20, 25, 50)")  # fmt: skip
-    return EMBODIMENTS[embodiment], variant, attempts
+    return embodiment, variant, attempts
 
 
 def record_demos(*, embodiment: str, task: str, n: int, out: Path, objects: str = "seen", env: str = "default",
@@ -480,13 +481,13 @@ ENV_HELP = "default, or shifted: the unseen_env variant (every task has it)"
 
 
 def demos_command(
-    embodiment: Annotated[str, typer.Option(help="human (the MANO hand), dexh13 or gripper")],
+    embodiment: Annotated[str, typer.Option(help="mano (the human hand), dexh13 or gripper")],
     task: Annotated[str, typer.Option(help="the task (advdex_eval.tasks.TASKS, e.g. grasp_single)")],
     n: Annotated[int, typer.Option("-n", help="successful demonstrations to write")],
     out: Annotated[Path, typer.Option(help="directory of the .npz files and demos.json")],
     objects: Annotated[str, typer.Option(help=OBJECTS_HELP)] = "seen",
     env: Annotated[str, typer.Option(help=ENV_HELP)] = "default",
-    labels: Annotated[str, typer.Option(help="glove (exact) or video (degraded; human only)")] = "glove",
+    labels: Annotated[str, typer.Option(help="glove (exact) or video (degraded; mano only)")] = "glove",
     seed: Annotated[int, typer.Option(help="seed of the episodes' initial states (and the label noise)")] = 0,
     policy: Annotated[str, typer.Option(help="scripted, replay:STORE, random or a checkpoint directory")] = "scripted",
     image_size: Annotated[int, typer.Option(min=8, help="camera image side (pixels)")] = 96,
@@ -513,7 +514,7 @@ def demos_command(
 ) -> None:
     """Record simulated demonstrations: one native .npz per successful episode (MANO for the human hand, qpos for
     the robots) that jaas-map reads; stdout gets their paths."""
-    from advdex_common.cli import emit, fail
+    from advdex_common.cli import EXIT_FAILED, EXIT_INTERRUPTED, emit, fail
 
     outcome = record_demos(embodiment=embodiment, task=task, n=n, out=out, objects=objects, env=env, labels=labels,
                            seed=seed, policy=policy, image_size=image_size, control_hz=control_hz, replan=replan,
@@ -524,7 +525,7 @@ def demos_command(
     note(f"{summary_line(summary)} -> {out}", quiet=quiet)
     if outcome.interrupted:
         note(f"interrupted: {summary['n_success']} demonstrations written to {out}")
-        raise typer.Exit(130)
+        raise typer.Exit(EXIT_INTERRUPTED)
     if as_json:
         print(json.dumps(summary), flush=True)
     if not outcome.complete:
@@ -532,7 +533,7 @@ def demos_command(
         fail(f"only {summary['n_success']} of {n} {task} demonstrations succeeded in {summary['n_episodes']} episodes "
              f"(--max-attempts {summary['max_attempts']}); failures: {'; '.join(reasons)}; the {summary['n_success']} "
              f"files and {SUMMARY} are in {out}")  # fmt: skip
-        raise typer.Exit(1)
+        raise typer.Exit(EXIT_FAILED)
     if not as_json:
         for path in outcome.files:
             emit(str(path))

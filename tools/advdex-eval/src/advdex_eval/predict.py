@@ -150,7 +150,7 @@ def predict_store(
     from advdex_common.store import open_store
     from advdex_common.store.location import Location
 
-    for name, value in (("--batch-size", batch_size), ("--threads", threads), ("--every", every)):
+    for name, value in (("--batch", batch_size), ("--threads", threads), ("--every", every)):
         if value is not None and (not isinstance(value, int | np.integer) or value < 1):
             raise InputError(f"{name} must be a positive integer, got {value!r}")
     out = (out or default_out(store_url)).rstrip("/")
@@ -217,7 +217,7 @@ def predict_command(
     every: Annotated[int, typer.Option(help="predict at frames 0, K, 2K, ... of every episode")] = 1,
     horizon: Annotated[int | None, typer.Option(help="keep the first N steps of each chunk [the checkpoint's]")] = None,
     out: Annotated[str | None, typer.Option(help="prediction store [<store stem>.pred.zarr beside the store]")] = None,
-    batch_size: Annotated[int, typer.Option(help="samples per model call")] = DEFAULT_BATCH,
+    batch_size: Annotated[int, typer.Option("--batch", help="samples per model call")] = DEFAULT_BATCH,
     seed: Annotated[int, typer.Option(help="seed of the sampler's noise (per sample: seed, episode, frame)")] = 0,
     device: Annotated[str, typer.Option(help="auto | cpu | cuda | cuda:N")] = "auto",
     threads: Annotated[

@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from advdex_common.cli import note, paths_from_args_or_stdin
+from advdex_common.cli import EXIT_INTERRUPTED, note, paths_from_args_or_stdin
 from advdex_common.errors import InputError
 
 SIM_EMBODIMENT = {"dexh13": "dexh13", "gripper": "gripper", "mano": "mano"}  # store embodiment -> TaskEnv's
@@ -81,5 +81,5 @@ def replay_command(
                        overwrite=overwrite, quiet=quiet)  # fmt: skip
     if outcome.interrupted:
         note(f"interrupted: {outcome.summary['n_done']} of {len(plan)} replays written to {outcome.path}")
-        raise typer.Exit(130)
+        raise typer.Exit(EXIT_INTERRUPTED)
     report(outcome.summary, outcome.path, as_json=as_json, markdown=None, quiet=quiet)

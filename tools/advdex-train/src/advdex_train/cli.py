@@ -15,7 +15,16 @@ import typer
 from rich.markup import escape
 from rich.table import Table
 
-from advdex_common.cli import emit, fail, note, paths_from_args_or_stdin, run_cli, stderr
+from advdex_common.cli import (
+    EXIT_FAILED,
+    EXIT_INTERRUPTED,
+    emit,
+    fail,
+    note,
+    paths_from_args_or_stdin,
+    run_cli,
+    stderr,
+)
 from advdex_common.errors import InputError
 from advdex_train.config import MixtureEntry, TrainConfig, parse_sets
 from advdex_train.recipes import DEFAULT_RECIPE, RECIPES, Recipe, get_recipe
@@ -95,11 +104,11 @@ def train_command(
         outcome = train(run)
     except Diverged as err:
         fail(str(err))
-        raise typer.Exit(1) from None
+        raise typer.Exit(EXIT_FAILED) from None
     if outcome.interrupted:
         note(f"interrupted at step {outcome.step}; checkpoint {outcome.checkpoint}; continue with --resume "
              f"{outcome.checkpoint}", quiet=quiet)  # fmt: skip
-        raise typer.Exit(130)
+        raise typer.Exit(EXIT_INTERRUPTED)
     if outcome.main:
         emit(str(outcome.checkpoint))
 
@@ -148,11 +157,23 @@ def _resumed_run(resume, out, given, fixed, quiet):
 
 
 @app.command("recipes")
-def recipes_command(as_json: Annotated[bool, typer.Option("--json", help="print the recipes as JSON")] = False) -> None:
+def recipes_command(
+    as_json: Annotated[bool, typer.Option("--json", help="print the recipes as JSON")] = False,
+    quiet: Annotated[bool, typer.Option(help="no table on stderr, only the names on stdout")] = False,
+) -> None:
     """List the recipes: the paper's model, its ablations and the -style baselines."""
     if as_json:
         print(json.dumps([r.to_dict() for r in RECIPES.values()], indent=1))
         return
+    if not quiet:
+        stderr.print(_recipes_table())
+        for r in RECIPES.values():
+            stderr.print(f"[bold]{r.name}[/bold]: {escape(r.description)}")
+    for name in RECIPES:
+        emit(name)
+
+
+def _recipes_table() -> Table:
     table = Table(title="advdex-train recipes")
     for column in ("recipe", "pretrain domains", "adversary", "action head", "objective"):
         table.add_column(column, no_wrap=column == "recipe")
@@ -162,11 +183,7 @@ def recipes_command(as_json: Annotated[bool, typer.Option("--json", help="print 
         adversary = "monitor only" if r.train.get("adv_weight", 1) == 0 else "GRL + DANN"
         head, objective = r.policy.get("action_head", "dit"), r.policy.get("objective", "ddpm")
         table.add_row(r.name, "posttrain only" if r.from_scratch else domains, adversary, head, objective)
-    stderr.print(table)
-    for r in RECIPES.values():
-        stderr.print(f"[bold]{r.name}[/bold]: {escape(r.description)}")
-    for name in RECIPES:
-        emit(name)
+    return table
 
 
 @app.command("features")
@@ -197,6 +214,7 @@ def tsne_command(
     seed: Annotated[int, typer.Option(help="seed of t-SNE and of the probe's held-out split")] = 0,
     as_json: Annotated[bool, typer.Option("--json", help="print the numbers as JSON instead of the path")] = False,
     overwrite: Annotated[bool, typer.Option(help="replace an existing --out")] = False,
+    quiet: Annotated[bool, typer.Option(help="no caption on stderr")] = False,
 ) -> None:
     """Draw the t-SNE figure of z_t coloured by domain; report the silhouette score and a held-out probe."""
     from advdex_train.features import caption, tsne_figure
@@ -206,7 +224,7 @@ def tsne_command(
     if as_json:
         print(json.dumps(summary))
         return
-    note(f"{out}: {caption(summary)}")
+    note(f"{out}: {caption(summary)}", quiet=quiet)
     emit(summary["plot"])
 
 

@@ -102,6 +102,7 @@ def inspect_command(
     store: Annotated[str | None, typer.Argument(help="store path or URL; stdin when omitted")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="print the summary as JSON on stdout")] = False,
     stats: Annotated[bool, typer.Option(help="also print per-slot statistics")] = False,
+    quiet: Annotated[bool, typer.Option(help="no tables on stderr, only the path on stdout")] = False,
 ) -> None:
     """Summarise a store: episodes, frames, domains, tasks, mask coverage, stats, streams."""
     for url in paths_from_args_or_stdin([store] if store else None):
@@ -109,10 +110,11 @@ def inspect_command(
         if as_json:
             print(json.dumps(summary))
             continue
-        stderr.print(overview_table(summary))
-        stderr.print(coverage_table(summary))
-        if stats:
-            stderr.print(stats_table(summary))
+        if not quiet:
+            stderr.print(overview_table(summary))
+            stderr.print(coverage_table(summary))
+            if stats:
+                stderr.print(stats_table(summary))
         emit(url)
 
 
