@@ -21,8 +21,8 @@ from hypothesis import strategies as st
 from safetensors.numpy import load_file, save_file
 from tests.advdex_train.conftest import make_store, tiny_args
 from tests.advdex_train.test_bad_checkpoints import rehash
+from tests.conftest import invoke
 from tests.fuzz_contract import check, quick_and_long
-from tests.in_process import invoke
 
 from advdex_eval.cli import main as advdex_eval
 from advdex_train.cli import main as advdex_train

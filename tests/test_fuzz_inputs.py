@@ -17,9 +17,9 @@ import zarr
 from hypothesis import assume
 from hypothesis import strategies as st
 from tests.common.test_store_integrity import small_store
+from tests.conftest import invoke
 from tests.fuzz_contract import check, quick_and_long
 from tests.hand_metrics.conftest import store_arrays
-from tests.in_process import invoke
 
 from advdex_common.predictions import write_predictions
 from hand_metrics.cli import main as hand_metrics

@@ -5,36 +5,15 @@ exit 2, and checkpoints that do not load."""
 from __future__ import annotations
 
 import hashlib
-import io
 import json
-import subprocess
-import sys
 
 import pytest
+from tests.conftest import invoke, shell
 
 from advdex_eval.cli import main
 
 QUICK = "--policy random --tasks push_cube --trials 2 --image-size 32 --time-limit 1"
 TIMING = ("wall_s", "video")
-
-
-def run(command: str, cwd, timeout: float = 300) -> subprocess.CompletedProcess:
-    """A command line exactly as a user types it; fails the test on a non-zero exit."""
-    result = subprocess.run(["bash", "-o", "pipefail", "-c", command], cwd=cwd, capture_output=True, text=True,
-                            timeout=timeout)  # fmt: skip
-    assert result.returncode == 0, f"{command!r} failed ({result.returncode}):\n{result.stderr}"
-    return result
-
-
-def cli(monkeypatch, capsys, *args: str, stdin: str | None = None) -> tuple[int, str, str]:
-    """``advdex-eval ARGS`` in this process: (exit code, stdout, stderr)."""
-    monkeypatch.setattr(sys, "argv", ["advdex-eval", *map(str, args)])
-    if stdin is not None:
-        monkeypatch.setattr(sys, "stdin", io.StringIO(stdin))
-    with pytest.raises(SystemExit) as exit_:
-        main()
-    out, err = capsys.readouterr()
-    return exit_.value.code, out, err
 
 
 def lines(path) -> list[dict]:
@@ -46,7 +25,8 @@ def without(record: dict, keys) -> dict:
 
 
 def test_trials_video_markdown_then_shards_merged_equal_the_whole_run(tmp_path):
-    result = run(f"advdex-eval trials {QUICK} --video 1 --video-size 64 --markdown r.md --out r", tmp_path)
+    command = f"advdex-eval trials {QUICK} --video 1 --video-size 64 --markdown r.md --out r"
+    result = shell(command, tmp_path, check=True)
     assert result.stdout == "r/summary.json\n"
     summary = json.loads((tmp_path / "r" / "summary.json").read_text())
     assert summary["policy"] == "random" and summary["seed"] == 0 and summary["complete"]
@@ -72,15 +52,15 @@ def test_trials_video_markdown_then_shards_merged_equal_the_whole_run(tmp_path):
     assert "| push_cube | 0/2 | 0.0% | [0.0%, 65.8%] | 0 |" in (tmp_path / "r.md").read_text()
 
     shards = " & ".join(f"advdex-eval trials {QUICK} --shard {i}/2 --out s{i} --quiet" for i in range(2))
-    run(f"{shards} & wait", tmp_path)
-    result = run("ls -d s0 s1 | advdex-eval merge --out m --json --quiet", tmp_path)
+    shell(f"{shards} & wait", tmp_path, check=True)
+    result = shell("ls -d s0 s1 | advdex-eval merge --out m --json --quiet", tmp_path, check=True)
     merged = json.loads(result.stdout)
     drop = ("shard", "merged_from", "wall_s")
     assert without(merged, drop) == without(summary, drop)
     assert [without(r, TIMING) for r in lines(tmp_path / "m" / "trials.jsonl")] == [without(r, TIMING) for r in records]
 
 
-def test_bad_names_and_values_are_one_line_listing_the_valid_ones(monkeypatch, capsys, tmp_path):
+def test_bad_names_and_values_are_one_line_listing_the_valid_ones(tmp_path):
     cases = [
         (["--tasks", "push_cube,fly"], "unknown task 'fly' in --tasks; expected task names (grasp_single, "),
         (["--tasks", "fly"], "or a group (seen, human, all)"),
@@ -95,16 +75,16 @@ def test_bad_names_and_values_are_one_line_listing_the_valid_ones(monkeypatch, c
     ]  # fmt: skip
     for args, message in cases:
         policy = [] if "--policy" in args else ["--policy", "random"]
-        code, out, err = cli(monkeypatch, capsys, "trials", *policy, *args, "--out", str(tmp_path / "x"))
+        code, out, err = invoke(main, "trials", *policy, *args, "--out", str(tmp_path / "x"))
         assert code == 2 and out == "", args
         assert err.count("\n") == 1 and err.startswith("error: ") and message in err, err
-    code, _, err = cli(monkeypatch, capsys, "trials", "--policy", "-", stdin="a\nb\n")
+    code, _, err = invoke(main, "trials", "--policy", "-", stdin="a\nb\n")
     assert code == 2 and "expected one checkpoint directory on stdin, got 2 lines" in err
     (tmp_path / "done").mkdir()
     (tmp_path / "done" / "summary.json").write_text("{}")
-    code, _, err = cli(monkeypatch, capsys, "trials", "--policy", "random", "--out", str(tmp_path / "done"))
+    code, _, err = invoke(main, "trials", "--policy", "random", "--out", str(tmp_path / "done"))
     assert code == 2 and "summary.json already exists (pass --overwrite to replace it)" in err
-    code, _, err = cli(monkeypatch, capsys, "merge", str(tmp_path / "done"), "--out", str(tmp_path / "m"))
+    code, _, err = invoke(main, "merge", str(tmp_path / "done"), "--out", str(tmp_path / "m"))
     assert code == 2 and err.startswith("error: ") and "not a results directory of advdex-eval trials" in err
 
 
@@ -122,13 +102,13 @@ def _checkpoint(root, jaas_version: int):
     return root
 
 
-def test_checkpoints_that_do_not_load_are_one_line(monkeypatch, capsys, tmp_path):
+def test_checkpoints_that_do_not_load_are_one_line(tmp_path):
     future = _checkpoint(tmp_path / "future", jaas_version=2)
-    code, out, err = cli(monkeypatch, capsys, "trials", "--policy", "-", "--tasks", "push_cube", "--trials", "1",
+    code, out, err = invoke(main, "trials", "--policy", "-", "--tasks", "push_cube", "--trials", "1",
                          "--out", str(tmp_path / "r"), "--quiet", stdin=f"{future}\n")  # fmt: skip
     assert code == 2 and out == "" and err == f"error: {future}: config.json has jaas_version 2, expected 1\n"
     (future / "stats.json").write_text('{"changed": true}')
-    code, out, err = cli(monkeypatch, capsys, "trials", "--policy", str(future), "--tasks", "push_cube", "--trials",
+    code, out, err = invoke(main, "trials", "--policy", str(future), "--tasks", "push_cube", "--trials",
                          "1", "--out", str(tmp_path / "r"), "--quiet", "--overwrite")  # fmt: skip
     assert code == 2 and err == f"error: {future}: stats.json does not match its sha256 in MANIFEST.json (changed " \
                                 "after saving)\n"  # fmt: skip

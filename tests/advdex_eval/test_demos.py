@@ -15,9 +15,7 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import importlib
-import io
 import json
-import subprocess
 import sys
 from pathlib import Path
 
@@ -25,6 +23,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 from tests.advdex_eval.press_policy import TARGET, PressPolicy
+from tests.conftest import invoke, shell
 
 from advdex_common.errors import InputError
 from advdex_eval import demos
@@ -60,20 +59,6 @@ def press_registered(monkeypatch):
 def needs_rendering():
     if rendering_error():
         pytest.skip(rendering_error())
-
-
-def run(command: str, cwd, timeout: float = 300) -> subprocess.CompletedProcess:
-    return subprocess.run(["bash", "-o", "pipefail", "-c", command], cwd=cwd, capture_output=True, text=True,
-                          timeout=timeout)  # fmt: skip
-
-
-def cli(monkeypatch, capsys, *args: str) -> tuple[int, str, str]:
-    monkeypatch.setattr(sys, "argv", ["advdex-eval", *args])
-    monkeypatch.setattr(sys, "stdin", io.StringIO(""))
-    with pytest.raises(SystemExit) as exit_:
-        main()
-    out, err = capsys.readouterr()
-    return exit_.value.code, out, err
 
 
 def record_one(tmp_path: Path, embodiment: str, labels: str = "glove", seed: int = 0, k: int = 0):
@@ -274,8 +259,8 @@ def test_workers_keep_the_same_first_successes_and_summary(tmp_path):
     assert not [p for p in (tmp_path / "pool").iterdir() if p.name.startswith(".")]  # no staging left
 
 
-def test_failures_are_counted_and_too_few_successes_exit_1(tmp_path, monkeypatch, capsys):
-    code, out, err = cli(monkeypatch, capsys, "demos", "--embodiment", "dexh13", "--task", "grasp_single", "-n", "1",
+def test_failures_are_counted_and_too_few_successes_exit_1(tmp_path):
+    code, out, err = invoke(main, "demos", "--embodiment", "dexh13", "--task", "grasp_single", "-n", "1",
                          "--out", str(tmp_path / "d"), "--policy", "random", "--image-size", str(SIZE),
                          "--time-limit", "0.3", "--max-attempts", "2", "--workers", "0", "--json")  # fmt: skip
     assert code == 1 and "error: only 0 of 1 grasp_single demonstrations succeeded in 2 episodes" in err
@@ -286,16 +271,16 @@ def test_failures_are_counted_and_too_few_successes_exit_1(tmp_path, monkeypatch
     assert json.loads((tmp_path / "d" / "demos.json").read_text())["n_failures"] == 2
 
 
-def test_overwrite_and_keep_failures(tmp_path, monkeypatch, capsys):
+def test_overwrite_and_keep_failures(tmp_path):
     base = ["demos", "--embodiment", "gripper", "--task", TASK, "--image-size", str(SIZE), "--workers", "0",
             "--quiet", "--out", str(tmp_path / "d"), "--policy"]  # fmt: skip
-    code, out, _ = cli(monkeypatch, capsys, *base, "press", "-n", "2")
+    code, out, _ = invoke(main, *base, "press", "-n", "2")
     assert code == 0 and out.split() == [str(tmp_path / "d" / f"press_button-000{k}.npz") for k in range(2)]
-    code, _, err = cli(monkeypatch, capsys, *base, "press", "-n", "1")
+    code, _, err = invoke(main, *base, "press", "-n", "1")
     assert code == 2 and "demos.json already exists (pass --overwrite" in err
-    code, out, _ = cli(monkeypatch, capsys, *base, "press", "-n", "1", "--overwrite")
+    code, out, _ = invoke(main, *base, "press", "-n", "1", "--overwrite")
     assert code == 0 and sorted(p.name for p in (tmp_path / "d").glob("*.npz")) == ["press_button-0000.npz"]
-    code, out, _ = cli(monkeypatch, capsys, *base, "random", "-n", "1", "--overwrite", "--keep-failures",
+    code, out, _ = invoke(main, *base, "random", "-n", "1", "--overwrite", "--keep-failures",
                        "--max-attempts", "1", "--time-limit", "0.2", "--json")  # fmt: skip
     assert code == 1 and json.loads(out)["failures"][0]["file"] == "failures/press_button-0000.npz"
     with np.load(tmp_path / "d" / "failures" / "press_button-0000.npz") as data:
@@ -324,8 +309,8 @@ def test_overwrite_and_keep_failures(tmp_path, monkeypatch, capsys):
         (["--embodiment", "mano", "--task", TASK, "--max-attempts", "1"], "--max-attempts 1 is less than -n 2"),
     ],
 )  # fmt: skip
-def test_bad_input_is_one_line_and_exit_2(tmp_path, monkeypatch, capsys, args, message):
-    code, out, err = cli(monkeypatch, capsys, "demos", *args, "-n", "2", "--out", str(tmp_path / "d"))
+def test_bad_input_is_one_line_and_exit_2(tmp_path, args, message):
+    code, out, err = invoke(main, "demos", *args, "-n", "2", "--out", str(tmp_path / "d"))
     assert code == 2 and out == "" and err.startswith("error: ") and len(err.strip().splitlines()) == 1
     assert message in err
     assert not (tmp_path / "d").exists()
@@ -343,7 +328,7 @@ def test_help_says_which_tasks_have_which_variant():
 
 def test_demos_pipe_into_jaas_map_and_inspect(tmp_path):
     demos = f"{CLI} demos --embodiment mano --task {TASK} -n 2 --out d --policy press --image-size {SIZE} --workers 0"
-    result = run(f"{demos} --quiet | jaas-map --from mano --out s.zarr --quiet | jaas-map inspect --json", tmp_path)
+    result = shell(f"{demos} --quiet | jaas-map --from mano --out s.zarr --quiet | jaas-map inspect --json", tmp_path)
     assert result.returncode == 0, result.stderr
     summary = json.loads(result.stdout)
     assert summary["domains"] == {"human_glove": {"episodes": 2, "frames": summary["frames"]}}
@@ -372,7 +357,7 @@ def test_scripted_demos_pipe_into_jaas_map(tmp_path, embodiment, source, domain)
         pytest.skip(scripted_missing())
     demos = f"advdex-eval demos --embodiment {embodiment} --task grasp_single -n 2 --out d --image-size {SIZE}"
     pipe = f"{demos} --workers 0 --quiet | jaas-map --from {source} --out s.zarr --quiet | jaas-map inspect --json"
-    result = run(pipe, tmp_path, timeout=600)
+    result = shell(pipe, tmp_path, timeout=600)
     assert result.returncode == 0, result.stderr
     summary = json.loads(result.stdout)
     assert summary["domains"] == {domain: {"episodes": 2, "frames": summary["frames"]}}

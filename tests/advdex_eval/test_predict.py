@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 import torch
 import zarr
-from tests.advdex_eval.test_cli import cli
 from tests.advdex_train.conftest import FAST, TINY, TINY_SETS
 from tests.common.conftest import one_thread  # noqa: F401 (autouse: one torch thread in this module)
+from tests.conftest import invoke, shell
 
 from advdex_common.jaas import JAAS_DIM
 from advdex_common.policy import AdvDexPolicy, CheckpointPolicy, PolicyConfig, save_checkpoint
@@ -25,6 +25,7 @@ from advdex_common.predictions import open_predictions
 from advdex_common.rotations import quat_to_matrix
 from advdex_common.store import Episode, open_store, write_store
 from advdex_common.store.actions import policy_stats
+from advdex_eval.cli import main
 from advdex_eval.predict import predict_store, sample_frames
 
 needs_exe = pytest.mark.skipif(shutil.which("advdex-eval") is None, reason="console scripts not installed")
@@ -33,14 +34,7 @@ LENGTHS = (6, 3)  # the in-process store's episodes: the second is shorter than 
 
 
 # tiny models: one thread each is faster, and a busy 2-core machine does not stall torch's thread pairs
-ONE_THREAD = {**os.environ, "OMP_NUM_THREADS": "1"}
-
-
-def shell(command: str, cwd, timeout: float = 300) -> subprocess.CompletedProcess:
-    result = subprocess.run(["bash", "-o", "pipefail", "-c", command], cwd=cwd, capture_output=True, text=True,
-                            timeout=timeout, env=ONE_THREAD)  # fmt: skip
-    assert result.returncode == 0, f"{command!r} failed ({result.returncode}):\n{result.stderr}"
-    return result
+ONE_THREAD = {"OMP_NUM_THREADS": "1"}
 
 
 @pytest.fixture(scope="module")
@@ -53,11 +47,11 @@ def chain(tmp_path_factory):
     write_examples("mano", root / "ex", n=2, frames=12)  # what `jaas-map example mano --out ex -n 2 --frames 12` writes
     tiny = " ".join(TINY_SETS + FAST)
     shell(f"jaas-map --from mano ex/*.npz --out x.zarr --quiet | advdex-train --steps 5 --batch 8 {tiny} --out ckpt "
-          "--quiet", root)  # fmt: skip
+          "--quiet", root, check=True, env=ONE_THREAD)  # fmt: skip
     trials = subprocess.Popen(
         ["bash", "-c", "advdex-eval trials --policy ckpt --tasks push_cube --trials 2 --image-size 32 --time-limit 1 "
                        "--out r --quiet"],
-        cwd=root, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ONE_THREAD,
+        cwd=root, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env={**os.environ, **ONE_THREAD},
     )  # fmt: skip
     yield root, trials
     if trials.poll() is None:
@@ -68,7 +62,8 @@ def chain(tmp_path_factory):
 @needs_exe
 def test_predict_pipes_into_hand_metrics(chain):
     root, _ = chain
-    result = shell("advdex-eval predict --ckpt ckpt x.zarr --every 4 | hand-metrics --json --bootstrap 0", root)
+    command = "advdex-eval predict --ckpt ckpt x.zarr --every 4 | hand-metrics --json --bootstrap 0"
+    result = shell(command, root, check=True, env=ONE_THREAD)
     summary = json.loads(result.stdout)
     assert summary["input"] == "x.pred.zarr" and summary["n_samples"] == 6  # frames 0, 4, 8 of 2 episodes of 12
     for key in ("mpjpe_mm", "mwte_mm", "pa_mpjpe_mm", "d_ho_mm"):
@@ -121,9 +116,9 @@ def test_sample_frames_every_k():
     assert sample_frames(np.array([3]), 1)[1].tolist() == [0, 1, 2]
 
 
-def test_shapes_ground_truth_padding_and_object_points(toy, tmp_path, monkeypatch, capsys):
+def test_shapes_ground_truth_padding_and_object_points(toy, tmp_path):
     url, ckpt = toy
-    code, out, err = cli(monkeypatch, capsys, "predict", "--ckpt", ckpt, url, "--every", "2", "--out",
+    code, out, err = invoke(main, "predict", "--ckpt", ckpt, url, "--every", "2", "--out",
                          tmp_path / "p.zarr", "--batch", "2", "--quiet")  # fmt: skip
     assert code == 0 and out == f"{tmp_path / 'p.zarr'}\n" and err == ""
     p = open_predictions(tmp_path / "p.zarr")
@@ -176,7 +171,7 @@ def test_checkpoint_policy_reseed_and_act_batch(toy):
     assert chunks.shape == (1, H, JAAS_DIM) and np.array_equal(chunks[0], chunk) and np.array_equal(masks[0], mask)
 
 
-def test_bad_input_is_one_line_and_exit_2(toy, tmp_path, monkeypatch, capsys):
+def test_bad_input_is_one_line_and_exit_2(toy, tmp_path):
     url, ckpt = toy
     v2 = shutil.copytree(url, tmp_path / "v2.zarr")
     zarr.open_group(str(v2), mode="r+").attrs["jaas_version"] = 2
@@ -202,13 +197,13 @@ def test_bad_input_is_one_line_and_exit_2(toy, tmp_path, monkeypatch, capsys):
         full = ["predict", *args, *([] if "--ckpt" in args else ["--ckpt", ckpt])]
         if "--out" not in args:
             full += ["--out", tmp_path / "out.zarr"]
-        code, out, err = cli(monkeypatch, capsys, *full, "--quiet")
+        code, out, err = invoke(main, *full, "--quiet")
         assert code == 2 and out == "", args
         assert err.startswith("error: ") and err.count("\n") == 1 and message in err, (args, err)
         assert not (tmp_path / "out.zarr").exists()
-    code, _, err = cli(monkeypatch, capsys, "predict", "--ckpt", "-", "--out", tmp_path / "o.zarr", stdin=f"{ckpt}\n")
+    code, _, err = invoke(main, "predict", "--ckpt", "-", "--out", tmp_path / "o.zarr", stdin=f"{ckpt}\n")
     assert code == 2 and "--ckpt - reads the checkpoint from stdin, so give STORE as an argument" in err
-    code, out, _ = cli(monkeypatch, capsys, "predict", "--ckpt", "-", url, "--out", tmp_path / "o.zarr", "--quiet",
+    code, out, _ = invoke(main, "predict", "--ckpt", "-", url, "--out", tmp_path / "o.zarr", "--quiet",
                        stdin=f"{ckpt}\n")  # fmt: skip
     assert code == 0 and out == f"{tmp_path / 'o.zarr'}\n"
 

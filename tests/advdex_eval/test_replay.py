@@ -5,19 +5,23 @@ from __future__ import annotations
 
 import json
 
-from tests.jaas_map.conftest import run
+from tests.conftest import invoke, shell
+
+from advdex_eval.cli import main
+from jaas_map.cli import main as jaas_map
 
 
 def test_a_demo_s_commands_replay_to_success(tmp_path):
-    result = run("advdex-eval demos --embodiment dexh13 --task press_button -n 1 --image-size 16 --out d --quiet "
-                 "| jaas-map --from dexh13 --out s.zarr --quiet | advdex-eval replay --json --quiet", tmp_path,
-                 check=True)  # fmt: skip
+    result = shell("advdex-eval demos --embodiment dexh13 --task press_button -n 1 --image-size 16 --out d --quiet "
+                   "| jaas-map --from dexh13 --out s.zarr --quiet | advdex-eval replay --json --quiet", tmp_path,
+                   check=True)  # fmt: skip
     summary = json.loads(result.stdout)
     assert summary["overall"]["n_trials"] == 1 and summary["overall"]["n_success"] == 1
 
 
 def test_a_store_without_simulated_origins_is_refused(tmp_path):
-    run("jaas-map example dexh13 --out ex -n 1 --frames 8 | jaas-map --from dexh13 --out s.zarr", tmp_path, check=True)
-    result = run("advdex-eval replay s.zarr", tmp_path)
-    assert result.returncode == 2 and result.stderr.strip().startswith("error:")
+    examples = invoke(jaas_map, "example", "dexh13", "--out", tmp_path / "ex", "-n", "1", "--frames", "8").stdout
+    assert invoke(jaas_map, "--from", "dexh13", "--out", tmp_path / "s.zarr", stdin=examples).code == 0
+    result = invoke(main, "replay", tmp_path / "s.zarr")
+    assert result.one_line_error
     assert "no episode records a simulated initial state" in result.stderr and "Traceback" not in result.stderr

@@ -1,10 +1,8 @@
 """Small synthetic stores and a tiny policy for the advdex-train tests (kept small: the suite runs on 2 cores)."""
 
-import subprocess
-import sys
-
 import numpy as np
 import pytest
+from tests.conftest import invoke
 
 from advdex_common.jaas import JAAS_DIM
 from advdex_common.store import Episode, write_store
@@ -40,26 +38,6 @@ def stores(tmp_path_factory) -> dict[str, str]:
     return {d: make_store(root / f"{d}.zarr", d, seed=k) for k, d in enumerate(COLOURS)}
 
 
-def run(command: str, cwd, check: bool = False, timeout: float = 120) -> subprocess.CompletedProcess:
-    """Run a shell command line exactly as a user would type it."""
-    result = subprocess.run(["bash", "-o", "pipefail", "-c", command], cwd=cwd, capture_output=True, text=True,
-                            timeout=timeout)  # fmt: skip
-    if check and result.returncode != 0:
-        raise AssertionError(f"{command!r} failed ({result.returncode}):\n{result.stderr}")
-    return result
-
-
-def run_main(monkeypatch, capsys, *args) -> tuple[int, str, str]:
-    """(exit code, stdout, stderr) of ``advdex-train ARGS`` run in this process (cheap: no interpreter start)."""
-    from advdex_train.cli import main
-
-    monkeypatch.setattr(sys, "argv", ["advdex-train", *map(str, args)])
-    with pytest.raises(SystemExit) as exit_:
-        main()
-    out, err = capsys.readouterr()
-    return exit_.value.code, out, err
-
-
 def tiny_args(*stores, steps: int = 4, out, extra=()) -> list[str]:
     return [*map(str, stores), "--steps", str(steps), "--batch", "8", "--out", str(out), "--quiet", *TINY_SETS, *FAST,
             *extra]  # fmt: skip
@@ -71,12 +49,6 @@ def trained(stores, tmp_path_factory) -> str:
     from advdex_train.cli import main
 
     out = tmp_path_factory.mktemp("runs") / "ours"
-    argv = ["advdex-train", *tiny_args(stores["human_glove"], stores["human_video"], stores["gripper"], out=out)]
-    old, sys.argv = sys.argv, argv
-    try:
-        with pytest.raises(SystemExit) as exit_:
-            main()
-    finally:
-        sys.argv = old
-    assert exit_.value.code == 0
+    result = invoke(main, *tiny_args(stores["human_glove"], stores["human_video"], stores["gripper"], out=out))
+    assert result.code == 0, result.stderr
     return str(out)

@@ -12,24 +12,18 @@ from pathlib import Path
 import pytest
 import torch
 from safetensors.torch import load_file, save_file
-from tests.advdex_train.conftest import run_main, tiny_args
+from tests.advdex_train.conftest import tiny_args
+from tests.conftest import invoke
 
 from advdex_common.errors import InputError
 from advdex_common.policy import load_checkpoint
+from advdex_train.cli import main
 
 
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory, stores) -> Path:
-    import sys
-
     out = tmp_path_factory.mktemp("ckpt") / "run"
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(sys, "argv", ["advdex-train", *tiny_args(stores["gripper"], steps=2, out=out)])
-        from advdex_train.cli import main
-
-        with pytest.raises(SystemExit) as exit_:
-            main()
-    assert exit_.value.code == 0
+    assert invoke(main, *tiny_args(stores["gripper"], steps=2, out=out)).code == 0
     return out
 
 
@@ -53,14 +47,14 @@ def one_line(err: str) -> str:
     return lines[0]
 
 
-def test_weights_that_do_not_fit_the_config(monkeypatch, capsys, ckpt):
+def test_weights_that_do_not_fit_the_config(ckpt):
     config = json.loads((ckpt / "config.json").read_text())
     config["policy"]["dit_dim"] *= 2
     (ckpt / "config.json").write_text(json.dumps(config))
     rehash(ckpt)
     with pytest.raises(InputError, match=r"model.safetensors: tensor \S+ has shape \(\d+(, \d+)*\), but the model"):
         load_checkpoint(ckpt)  # advdex-eval predict and trials
-    code, _, err = run_main(monkeypatch, capsys, "--resume", ckpt, "--steps", "3", "--quiet")
+    code, _, err = invoke(main, "--resume", ckpt, "--steps", "3", "--quiet")
     line = one_line(err)
     assert code == 2 and f"{ckpt}: model.safetensors: tensor" in line and "the weights do not fit" in line
 
@@ -69,28 +63,28 @@ def test_weights_that_do_not_fit_the_config(monkeypatch, capsys, ckpt):
     "name, message",
     [("optimizer.safetensors", "not a readable .safetensors file"), ("state.json", "not a readable training state")],
 )
-def test_truncated_training_state(monkeypatch, capsys, ckpt, name, message):
+def test_truncated_training_state(ckpt, name, message):
     path = ckpt / "training_state" / name
     path.write_bytes(path.read_bytes()[:20])
     rehash(ckpt)
-    code, _, err = run_main(monkeypatch, capsys, "--resume", ckpt, "--steps", "3", "--quiet")
+    code, _, err = invoke(main, "--resume", ckpt, "--steps", "3", "--quiet")
     assert code == 2 and f"{path}: {message}" in one_line(err)
 
 
-def test_optimizer_state_of_other_shapes(monkeypatch, capsys, ckpt):
+def test_optimizer_state_of_other_shapes(ckpt):
     path = ckpt / "training_state" / "optimizer.safetensors"
     tensors = load_file(path)
     key = next(k for k in tensors if k.endswith(".exp_avg"))
     tensors[key] = torch.zeros(tensors[key].numel() + 1)
     save_file(tensors, path)
     rehash(ckpt)
-    code, _, err = run_main(monkeypatch, capsys, "--resume", ckpt, "--steps", "3", "--quiet")
+    code, _, err = invoke(main, "--resume", ckpt, "--steps", "3", "--quiet")
     line = one_line(err)
     assert code == 2 and f"optimizer.safetensors: tensor {key} has shape ({tensors[key].numel()},)" in line
 
 
 @pytest.mark.parametrize("field, value", [("params", float("nan")), ("lr", float("nan")), ("params", 10_000)])
-def test_param_groups_that_are_not_this_optimiser_s(monkeypatch, capsys, ckpt, field, value):
+def test_param_groups_that_are_not_this_optimiser_s(ckpt, field, value):
     path = ckpt / "training_state" / "state.json"
     state = json.loads(path.read_text())
     group = state["param_groups"][-1]
@@ -100,6 +94,6 @@ def test_param_groups_that_are_not_this_optimiser_s(monkeypatch, capsys, ckpt, f
         group[field] = value
     path.write_text(json.dumps(state))
     rehash(ckpt)
-    code, _, err = run_main(monkeypatch, capsys, "--resume", ckpt, "--steps", "3", "--quiet")
+    code, _, err = invoke(main, "--resume", ckpt, "--steps", "3", "--quiet")
     line = one_line(err)
     assert code == 2 and f"{ckpt}: training_state/state.json: param_groups[" in line, line

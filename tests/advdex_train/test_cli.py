@@ -7,9 +7,11 @@ import shutil
 import numpy as np
 import pytest
 import zarr
-from tests.advdex_train.conftest import FAST, TINY_SETS, make_store, run, run_main, tiny_args
+from tests.advdex_train.conftest import FAST, TINY_SETS, make_store, tiny_args
+from tests.conftest import invoke, shell
 
 from advdex_common.policy import load_checkpoint
+from advdex_train.cli import main
 
 needs_exe = pytest.mark.skipif(shutil.which("advdex-train") is None, reason="console scripts not installed")
 
@@ -20,8 +22,8 @@ def test_jaas_map_pipe_trains_with_the_default_recipe(tmp_path):
 
     write_examples("mano", tmp_path / "ex", n=2, frames=12)  # what `jaas-map example mano --out ex -n 2` writes
     tiny = " ".join(TINY_SETS + FAST)
-    result = run(f"jaas-map --from mano ex/*.npz --out x.zarr | advdex-train --steps 5 --batch 8 {tiny}", tmp_path,
-                 check=True, timeout=300)  # fmt: skip
+    result = shell(f"jaas-map --from mano ex/*.npz --out x.zarr | advdex-train --steps 5 --batch 8 {tiny}", tmp_path,
+                   check=True)  # fmt: skip
     (path,) = result.stdout.split()
     assert path.startswith("runs/ours-")
     model = load_checkpoint(tmp_path / path)
@@ -62,9 +64,9 @@ def bad(tmp_path_factory, stores, trained) -> dict:
         (["{gripper}", "--batch", "0"], "train.batch must be a positive integer"),
     ],
 )
-def test_bad_input_is_one_line_and_exit_2(monkeypatch, capsys, bad, tmp_path, args, expected):
+def test_bad_input_is_one_line_and_exit_2(bad, tmp_path, args, expected):
     args = tiny_args(out=tmp_path / "out", extra=[a.format(**bad) for a in args])
-    code, out, err = run_main(monkeypatch, capsys, *args)
+    code, out, err = invoke(main, *args)
     assert code == 2 and out == ""
     assert err.startswith("error: ") and len(err.strip().splitlines()) == 1 and expected in err, err
     assert not (tmp_path / "out").exists()
@@ -77,21 +79,22 @@ def test_bad_input_is_one_line_and_exit_2(monkeypatch, capsys, bad, tmp_path, ar
      (["--resume", "{ckpt}", "--steps", "3"], "--steps must exceed it"),
      (["--resume", "{tmp}"], "not a training checkpoint")],
 )  # fmt: skip
-def test_bad_resume(monkeypatch, capsys, bad, args, expected):
-    code, out, err = run_main(monkeypatch, capsys, *[a.format(**bad) for a in args])
+def test_bad_resume(bad, args, expected):
+    code, out, err = invoke(main, *[a.format(**bad) for a in args])
     assert code == 2 and err.startswith("error: ") and expected in err, err
 
 
-def test_existing_out_needs_overwrite(monkeypatch, capsys, stores, trained):
-    code, _, err = run_main(monkeypatch, capsys, *tiny_args(stores["gripper"], out=trained))
+def test_existing_out_needs_overwrite(stores, trained):
+    code, _, err = invoke(main, *tiny_args(stores["gripper"], out=trained))
     assert code == 2 and "exists; pass --overwrite" in err
 
 
-def test_recipes(monkeypatch, capsys):
-    code, out, err = run_main(monkeypatch, capsys, "recipes")
+def test_recipes():
+    code, out, err = invoke(main, "recipes")
     assert code == 0 and out.split() == ["ours", "no-adv", "no-omnishare", "no-pretrain", "vitra-style", "pi05-style"]
     assert "vitra-style" in err and "GRL" in err
-    code, out, _ = run_main(monkeypatch, capsys, "recipes", "--json")
+    assert tuple(invoke(main, "recipes", "--quiet")) == (0, out, "")
+    code, out, _ = invoke(main, "recipes", "--json")
     recipes = {r["name"]: r for r in json.loads(out)}
     assert recipes["vitra-style"]["domains"] == ["human_video"]
     assert recipes["pi05-style"]["policy"]["objective"] == "flow"
@@ -99,7 +102,7 @@ def test_recipes(monkeypatch, capsys):
 
 
 @pytest.mark.parametrize(("threads", "omp"), [(1, "2"), (2, "1")])
-def test_threads_set_torchs_thread_count_for_the_training_steps(monkeypatch, capsys, stores, tmp_path, threads, omp):
+def test_threads_set_torchs_thread_count_for_the_training_steps(monkeypatch, stores, tmp_path, threads, omp):
     import torch
 
     from advdex_train.loop import Trainer
@@ -114,23 +117,23 @@ def test_threads_set_torchs_thread_count_for_the_training_steps(monkeypatch, cap
     monkeypatch.setenv("OMP_NUM_THREADS", omp)  # --threads wins over it
     before = torch.get_num_threads()
     args = tiny_args(stores["gripper"], steps=2, out=tmp_path / "t", extra=["--threads", str(threads)])
-    code, _, err = run_main(monkeypatch, capsys, *[a for a in args if a != "--quiet"])
+    code, _, err = invoke(main, *[a for a in args if a != "--quiet"])
     assert code == 0, err
     assert seen == [threads, threads] and f", {threads} threads, from step 0" in err
     assert torch.get_num_threads() == before  # the caller's own count comes back
     assert json.loads((tmp_path / "t" / "config.json").read_text())["train"]["threads"] == threads
 
 
-def test_bad_threads_are_one_line_and_exit_2(monkeypatch, capsys, stores, tmp_path):
-    code, _, err = run_main(monkeypatch, capsys, *tiny_args(stores["gripper"], out=tmp_path / "t",
+def test_bad_threads_are_one_line_and_exit_2(stores, tmp_path):
+    code, _, err = invoke(main, *tiny_args(stores["gripper"], out=tmp_path / "t",
                                                             extra=["--threads", "0"]))  # fmt: skip
     assert code == 2 and err.strip() == "error: --threads must be a positive integer, got 0"
 
 
-def test_vitra_style_pretrains_on_human_video_only(monkeypatch, capsys, stores, tmp_path):
+def test_vitra_style_pretrains_on_human_video_only(stores, tmp_path):
     args = tiny_args(stores["human_video"], stores["gripper"], steps=2, out=tmp_path / "v",
                      extra=["--recipe", "vitra-style"])  # fmt: skip
-    code, out, err = run_main(monkeypatch, capsys, *args)
+    code, out, err = invoke(main, *args)
     assert code == 0, err
     model = load_checkpoint(tmp_path / "v")
     assert model.config.action_head == "causal" and model.config.cfg_scale > 1
@@ -139,10 +142,10 @@ def test_vitra_style_pretrains_on_human_video_only(monkeypatch, capsys, stores, 
     assert [m["url"] for m in config["mixture"]] == [stores["human_video"]]
 
 
-def test_posttrain_from_init(monkeypatch, capsys, stores, trained, tmp_path):
+def test_posttrain_from_init(stores, trained, tmp_path):
     args = tiny_args(stores["dexh13"], stores["human_glove"], steps=2, out=tmp_path / "post",
                      extra=["--stage", "posttrain", "--init", trained])  # fmt: skip
-    code, out, err = run_main(monkeypatch, capsys, *args)
+    code, out, err = invoke(main, *args)
     assert code == 0, err
     model, source = load_checkpoint(tmp_path / "post"), load_checkpoint(trained)
     assert model.domains == ["dexh13", "human_glove"]
@@ -150,8 +153,8 @@ def test_posttrain_from_init(monkeypatch, capsys, stores, trained, tmp_path):
     assert model.config.vit_dim == source.config.vit_dim
 
 
-def test_features_and_tsne(monkeypatch, capsys, stores, trained, tmp_path):
-    code, out, err = run_main(monkeypatch, capsys, "features", "--ckpt", trained, stores["human_glove"],
+def test_features_and_tsne(stores, trained, tmp_path):
+    code, out, err = invoke(main, "features", "--ckpt", trained, stores["human_glove"],
                               stores["gripper"], stores["dexh13"], "--out", tmp_path / "f.npz", "--per-store", "20",
                               "--device", "cpu")  # fmt: skip
     assert code == 0, err
@@ -159,14 +162,16 @@ def test_features_and_tsne(monkeypatch, capsys, stores, trained, tmp_path):
     with np.load(tmp_path / "f.npz", allow_pickle=False) as f:
         assert f["z"].shape == (60, 32) and list(f["domain_names"]) == ["dexh13", "gripper", "human_glove"]
         assert sorted(np.bincount(f["domain"])) == [20, 20, 20]
-    code, out, err = run_main(monkeypatch, capsys, "tsne", tmp_path / "f.npz", "--out", tmp_path / "t.png")
+    code, out, err = invoke(main, "tsne", tmp_path / "f.npz", "--out", tmp_path / "t.png")
     assert code == 0, err
     assert out.strip() == str(tmp_path / "t.png") and (tmp_path / "t.png").read_bytes()[:4] == b"\x89PNG"
     assert "silhouette" in err and "held-out probe balanced accuracy" in err
-    code, out, _ = run_main(monkeypatch, capsys, "tsne", tmp_path / "f.npz", "--out", tmp_path / "t.png",
+    quiet = invoke(main, "tsne", tmp_path / "f.npz", "--out", tmp_path / "t.png", "--overwrite", "--quiet")
+    assert tuple(quiet) == (0, out, "")
+    code, out, _ = invoke(main, "tsne", tmp_path / "f.npz", "--out", tmp_path / "t.png",
                             "--overwrite", "--json")  # fmt: skip
     summary = json.loads(out)
     assert -1 <= summary["silhouette"] <= 1 and summary["points"] == 60
     assert summary["probe_balanced_accuracy"] > summary["probe_chance"]  # tinted images: domains are visible
-    code, _, err = run_main(monkeypatch, capsys, "tsne", tmp_path / "t.png", "--out", tmp_path / "u.png")
+    code, _, err = invoke(main, "tsne", tmp_path / "t.png", "--out", tmp_path / "u.png")
     assert code == 2 and "t.png: not a readable .npz file" in err

@@ -6,11 +6,13 @@ import math
 import numpy as np
 import pytest
 import torch
-from tests.advdex_train.conftest import make_store, run_main, tiny_args
+from tests.advdex_train.conftest import make_store, tiny_args
+from tests.conftest import invoke
 
 from advdex_common import threads
 from advdex_common.errors import InputError
 from advdex_train import distributed
+from advdex_train.cli import main
 from advdex_train.config import MixtureEntry, TrainConfig, parse_sets
 from advdex_train.data import draw, prepare
 from advdex_train.diagnostics import linear_probe, silhouette
@@ -121,9 +123,9 @@ def test_probe_and_pad():
     assert math.isclose(binary.proxy_a_distance, 2 * (1 - 2 * (1 - binary.balanced_accuracy)))  # K = 2: classic
 
 
-def test_fsspec_store_url(monkeypatch, capsys, tmp_path):
+def test_fsspec_store_url(tmp_path):
     url = make_store("memory://advdex-train-test/g.zarr", "gripper")
-    code, out, err = run_main(monkeypatch, capsys, *tiny_args(url, steps=2, out=tmp_path / "m"))
+    code, out, err = invoke(main, *tiny_args(url, steps=2, out=tmp_path / "m"))
     assert code == 0, err
     assert json.loads((tmp_path / "m" / "config.json").read_text())["mixture"][0]["url"] == url
 

@@ -10,10 +10,12 @@ import numpy as np
 import pytest
 import torch
 from safetensors.torch import load_file
-from tests.advdex_train.conftest import TINY, run_main, tiny_args
+from tests.advdex_train.conftest import TINY, tiny_args
+from tests.conftest import invoke
 
 from advdex_common.policy import load_checkpoint
 from advdex_train import loop
+from advdex_train.cli import main
 from advdex_train.config import MixtureEntry, TrainConfig
 from advdex_train.data import draw, read_windows
 from advdex_train.recipes import get_recipe
@@ -50,9 +52,9 @@ def test_checkpoint_reproduces_the_trained_model(stores, tmp_path):
     assert not (tmp_path / "ckpt.metrics.jsonl").exists()  # the live log goes when training completes
 
 
-def test_resume_after_interrupt_is_exact(monkeypatch, capsys, stores, tmp_path):
+def test_resume_after_interrupt_is_exact(monkeypatch, stores, tmp_path):
     args = ["--set=train.deterministic=true", "--save-every", "100", "--log-every", "1", "--eval-every", "3"]
-    code, out, _ = run_main(monkeypatch, capsys, *tiny_args(stores["human_glove"], stores["gripper"], steps=6,
+    code, out, _ = invoke(main, *tiny_args(stores["human_glove"], stores["gripper"], steps=6,
                                                             out=tmp_path / "straight", extra=args))  # fmt: skip
     assert code == 0 and out.strip() == str(tmp_path / "straight")
 
@@ -64,12 +66,12 @@ def test_resume_after_interrupt_is_exact(monkeypatch, capsys, stores, tmp_path):
         return real_step(self, step, batch)
 
     monkeypatch.setattr(loop.Trainer, "_train_step", interrupted_at_3)
-    code, out, _ = run_main(monkeypatch, capsys, *tiny_args(stores["human_glove"], stores["gripper"], steps=6,
+    code, out, _ = invoke(main, *tiny_args(stores["human_glove"], stores["gripper"], steps=6,
                                                             out=tmp_path / "halves", extra=args))  # fmt: skip
     assert code == 130 and out == ""
     assert json.loads((tmp_path / "halves" / "training_state" / "state.json").read_text())["step"] == 3
     monkeypatch.setattr(loop.Trainer, "_train_step", real_step)
-    code, out, _ = run_main(monkeypatch, capsys, "--resume", tmp_path / "halves", "--quiet")
+    code, out, _ = invoke(main, "--resume", tmp_path / "halves", "--quiet")
     assert code == 0 and out.strip() == str(tmp_path / "halves")
 
     for name in ("model.safetensors", "training_state/optimizer.safetensors"):
@@ -87,7 +89,7 @@ def test_resume_after_interrupt_is_exact(monkeypatch, capsys, stores, tmp_path):
     assert metrics("straight") == metrics("halves")
 
 
-def test_nan_stops_and_keeps_the_last_good_checkpoint(monkeypatch, capsys, stores, tmp_path):
+def test_nan_stops_and_keeps_the_last_good_checkpoint(monkeypatch, stores, tmp_path):
     real_step = loop.Trainer._train_step
 
     def poisoned(self, step, batch):
@@ -99,7 +101,7 @@ def test_nan_stops_and_keeps_the_last_good_checkpoint(monkeypatch, capsys, store
     args = tiny_args(
         stores["gripper"], stores["human_video"], steps=6, out=tmp_path / "nan", extra=["--save-every", "1"]
     )
-    code, out, err = run_main(monkeypatch, capsys, *args)
+    code, out, err = invoke(main, *args)
     assert code == 1 and out == ""
     assert err.strip().splitlines()[-1].startswith("error: the loss became NaN or infinite at step 3")
     assert json.loads((tmp_path / "nan" / "training_state" / "state.json").read_text())["step"] == 2

@@ -1,33 +1,15 @@
-"""The ``hand-metrics`` command line: the installed console script through subprocesses (stdin, exit codes),
-and ``main()`` in process for the cheaper checks."""
+"""The ``hand-metrics`` command line: ``main()`` in process (exit codes, outputs), and the installed console script
+in a shell pipe (stdin)."""
 
 import json
-import shutil
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 import zarr
+from tests.conftest import invoke, shell
 
 from advdex_common.predictions import write_predictions
 from hand_metrics.cli import main
-
-EXE = shutil.which("hand-metrics")
-needs_exe = pytest.mark.skipif(EXE is None, reason="the hand-metrics console script is not installed")
-
-
-def run(*args, stdin=None):
-    return subprocess.run([EXE, *map(str, args)], input=stdin, capture_output=True, text=True, timeout=120)
-
-
-def run_main(monkeypatch, capsys, *args) -> tuple[int, str, str]:
-    """(exit code, stdout, stderr) of ``hand-metrics ARGS`` run in this process."""
-    monkeypatch.setattr(sys, "argv", ["hand-metrics", *map(str, args)])
-    with pytest.raises(SystemExit) as exit_:
-        main()
-    out, err = capsys.readouterr()
-    return exit_.value.code, out, err
 
 
 @pytest.fixture
@@ -43,10 +25,9 @@ def npz(tmp_path):
     return path
 
 
-@needs_exe
 def test_json_summary_of_a_keypoint_file(npz):
-    result = run(npz, "--json", "--bootstrap", "100", "--quiet")
-    assert result.returncode == 0, result.stderr
+    result = invoke(main, npz, "--json", "--bootstrap", "100", "--quiet")
+    assert result.code == 0, result.stderr
     s = json.loads(result.stdout)
     keys = "d_ho_mm d_ho_init_mm mpjpe_mm mpjpe_ra_mm pa_mpjpe_mm mwte_mm auc_0_50 auc_0_50_pa n_samples n_invalid"
     assert set(keys.split()) | {"ci95", "per_finger", "per_step"} <= set(s)
@@ -55,9 +36,9 @@ def test_json_summary_of_a_keypoint_file(npz):
     assert set(s["per_task"]) == {"a", "b"} and result.stderr == ""
 
 
-def test_report_markdown_and_plot_files(npz, tmp_path, monkeypatch, capsys):
+def test_report_markdown_and_plot_files(npz, tmp_path):
     outputs = ("--markdown", tmp_path / "t.md", "--plot", tmp_path / "c.png")
-    code, out, err = run_main(monkeypatch, capsys, npz, "--bootstrap", "50", *outputs)
+    code, out, err = invoke(main, npz, "--bootstrap", "50", *outputs)
     assert code == 0, err
     report = tmp_path / "ours.metrics.json"
     assert out.strip() == str(report)
@@ -65,14 +46,14 @@ def test_report_markdown_and_plot_files(npz, tmp_path, monkeypatch, capsys):
     assert "| ours | " in (tmp_path / "t.md").read_text()
     assert (tmp_path / "c.png").read_bytes()[:4] == b"\x89PNG"
     assert "MPJPE" in err  # the table
-    code, _, err = run_main(monkeypatch, capsys, npz, "--bootstrap", "0")
+    code, _, err = invoke(main, npz, "--bootstrap", "0")
     assert code == 2 and err.startswith("error: ") and "--overwrite" in err
-    assert run_main(monkeypatch, capsys, npz, "--bootstrap", "0", "--overwrite", "--out", tmp_path / "o.json")[0] == 0
+    assert invoke(main, npz, "--bootstrap", "0", "--overwrite", "--out", tmp_path / "o.json").code == 0
     assert json.loads((tmp_path / "o.json").read_text())["name"] == "ours"
 
 
-def test_the_hold_still_baseline_in_the_json_and_the_tables(npz, tmp_path, monkeypatch, capsys):
-    code, out, err = run_main(monkeypatch, capsys, npz, "--json", "--bootstrap", "0", "--markdown", tmp_path / "t.md")
+def test_the_hold_still_baseline_in_the_json_and_the_tables(npz, tmp_path):
+    code, out, err = invoke(main, npz, "--json", "--bootstrap", "0", "--markdown", tmp_path / "t.md")
     assert code == 0, err
     s = json.loads(out)
     assert s["baseline"]["name"] == "hold_still" and set(s["ratio_to_baseline"]) == set(s["baseline"]) - {"name"}
@@ -83,13 +64,12 @@ def test_the_hold_still_baseline_in_the_json_and_the_tables(npz, tmp_path, monke
 
     bare = tmp_path / "bare.npz"
     np.savez(bare, pred=np.zeros((2, 3, 21, 3)), gt=np.zeros((2, 3, 21, 3)))
-    code, out, err = run_main(monkeypatch, capsys, bare, "--json", "--bootstrap", "0")
+    code, out, err = invoke(main, bare, "--json", "--bootstrap", "0")
     assert code == 0 and json.loads(out)["baseline"] is None and "hold still" not in err
     notes = [line for line in err.splitlines() if "baseline" in line]
     assert notes == ["warning: bare: baseline is null: no state in the input (a keypoint file without state_keypoints)"]
 
 
-@needs_exe
 def test_several_inputs_with_names_and_a_store_from_stdin(npz, tmp_path):
     rng = np.random.default_rng(1)
     gt = np.zeros((5, 3, 108), np.float32)
@@ -109,7 +89,8 @@ def test_several_inputs_with_names_and_a_store_from_stdin(npz, tmp_path):
         source_store="s.zarr",
         checkpoint="c",
     )
-    result = run("-", "--json", "--bootstrap", "20", "--names", "baseline,ours", "--keypoints", npz, stdin=f"{store}\n")
+    command = f"echo {store} | hand-metrics - --json --bootstrap 20 --names baseline,ours --keypoints {npz}"
+    result = shell(command, tmp_path)
     assert result.returncode == 0, result.stderr
     base, ours = json.loads(result.stdout)
     assert (base["name"], ours["name"]) == ("baseline", "ours")
@@ -117,7 +98,7 @@ def test_several_inputs_with_names_and_a_store_from_stdin(npz, tmp_path):
     assert base["excluded_by_reason"]["hand_absent"] == 5 * 3 * 21
 
 
-def test_bad_input_exits_2_with_one_line(tmp_path, npz, monkeypatch, capsys):
+def test_bad_input_exits_2_with_one_line(tmp_path, npz):
     bad = tmp_path / "bad.npz"
     np.savez(bad, pred=np.zeros((2, 3, 21, 3)), gt=np.zeros((2, 4, 21, 3)))
     mm = tmp_path / "mm.npz"
@@ -144,35 +125,34 @@ def test_bad_input_exits_2_with_one_line(tmp_path, npz, monkeypatch, capsys):
         ((npz, "--bootstrap", "-1"), "--bootstrap"),
     ]
     for args, message in cases:
-        code, out, err = run_main(monkeypatch, capsys, *args, "--json")
+        code, out, err = invoke(main, *args, "--json")
         lines = err.strip().splitlines()
         assert (code, out) == (2, "") and len(lines) == 1, err
         assert lines[0].startswith("error: ") and message in lines[0]
 
 
-def test_missing_object_points_give_null_d_ho_and_exit_0(tmp_path, monkeypatch, capsys):
+def test_missing_object_points_give_null_d_ho_and_exit_0(tmp_path):
     path = tmp_path / "k.npz"
     np.savez(path, pred=np.zeros((2, 3, 21, 3)), gt=np.zeros((2, 3, 21, 3)))
-    code, out, err = run_main(monkeypatch, capsys, path, "--json", "--bootstrap", "0")
+    code, out, err = invoke(main, path, "--json", "--bootstrap", "0")
     assert code == 0
     s = json.loads(out)
     assert s["d_ho_mm"] is None and "object point cloud" in s["null_reasons"]["d_ho_mm"]
     assert "d_ho_mm is null" in err and s["mpjpe_mm"] == 0.0
 
 
-@needs_exe
-def test_non_finite_predictions_exit_3_after_the_summary(tmp_path):
+def test_non_finite_predictions_exit_1_after_the_summary(tmp_path):
     path = tmp_path / "k.npz"
     pred = np.zeros((3, 2, 21, 3))
     pred[1, 0, 5, 1] = np.nan
     np.savez(path, pred=pred, gt=np.zeros((3, 2, 21, 3)))
-    result = run(path, "--json", "--bootstrap", "0", "--quiet")
-    assert result.returncode == 3 and json.loads(result.stdout)["n_invalid"] == 1
+    result = invoke(main, path, "--json", "--bootstrap", "0", "--quiet")
+    assert result.code == 1 and json.loads(result.stdout)["n_invalid"] == 1
     assert result.stderr.startswith("error: 1 prediction(s) contain NaN")
 
 
-def test_allow_invalid_exits_0(tmp_path, monkeypatch, capsys):
+def test_allow_invalid_exits_0(tmp_path):
     path = tmp_path / "k.npz"
     np.savez(path, pred=np.full((3, 2, 21, 3), np.inf), gt=np.zeros((3, 2, 21, 3)))
-    code, out, _ = run_main(monkeypatch, capsys, path, "--json", "--bootstrap", "0", "--allow-invalid")
+    code, out, _ = invoke(main, path, "--json", "--bootstrap", "0", "--allow-invalid")
     assert code == 0 and json.loads(out)["n_invalid"] == 3

@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from tests.common.test_store_integrity import flip, truncate
+from tests.conftest import invoke
 from tests.hand_metrics.conftest import store_arrays
-from tests.in_process import invoke
 
 from advdex_common.predictions import write_predictions
 from hand_metrics.cli import main

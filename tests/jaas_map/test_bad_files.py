@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from tests.in_process import invoke
+from tests.conftest import invoke
 
 from jaas_map.cli import main
 from jaas_map.examples import example_episode

@@ -1,13 +1,21 @@
 """Bad input: exit code 2, one line `error: ...` naming file, key and expected-vs-got, and no store left behind."""
 
 import os
+import shlex
 import signal
 import subprocess
 import time
 
 import numpy as np
 import pytest
-from tests.jaas_map.conftest import run
+from tests.conftest import invoke
+
+from jaas_map.cli import main
+
+
+@pytest.fixture(autouse=True)
+def in_tmp_path(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # the commands name their inputs relative to it
 
 
 def write(path, **arrays):
@@ -16,8 +24,8 @@ def write(path, **arrays):
 
 
 def convert_fails(tmp_path, args: str, *expected: str):
-    result = run(f"jaas-map {args} --out {tmp_path / 'out.zarr'}", tmp_path)
-    assert result.returncode == 2, result.stderr
+    result = invoke(main, *shlex.split(args), "--out", tmp_path / "out.zarr")
+    assert result.code == 2, result.stderr
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: "), result.stderr
     assert "Traceback" not in result.stderr
@@ -82,10 +90,11 @@ def test_pickle_is_never_loaded(tmp_path, mano_episode):
 
 def test_existing_out_needs_overwrite(tmp_path, mano_episode):
     write(tmp_path / "x.npz", **mano_episode)
-    run(f"jaas-map --from mano x.npz --out {tmp_path / 'out.zarr'}", tmp_path, check=True)
-    result = run(f"jaas-map --from mano x.npz --out {tmp_path / 'out.zarr'}", tmp_path)
-    assert result.returncode == 2 and "--overwrite" in result.stderr
-    run(f"jaas-map --from mano x.npz --out {tmp_path / 'out.zarr'} --overwrite", tmp_path, check=True)
+    convert = ("--from", "mano", "x.npz", "--out", tmp_path / "out.zarr")
+    assert invoke(main, *convert).code == 0
+    result = invoke(main, *convert)
+    assert result.code == 2 and "--overwrite" in result.stderr
+    assert invoke(main, *convert, "--overwrite").code == 0
 
 
 def test_unknown_embodiment(tmp_path, mano_episode):
@@ -110,8 +119,8 @@ def test_empty_input(tmp_path, mano_episode):
     convert_fails(tmp_path, "--from mano x.npz", "has no frames")
     os.mkdir(tmp_path / "empty")
     convert_fails(tmp_path, "--from mano empty", "holds no .npz")
-    result = run("jaas-map --from mano < /dev/null", tmp_path)
-    assert result.returncode == 2 and "stdin was empty" in result.stderr
+    result = invoke(main, "--from", "mano", stdin="")
+    assert result.code == 2 and "stdin was empty" in result.stderr
 
 
 def test_pca_pose_is_refused(tmp_path, mano_episode):

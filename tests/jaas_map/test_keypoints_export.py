@@ -6,13 +6,13 @@ import json
 import numpy as np
 import zarr
 from scipy.spatial.transform import Rotation
+from tests.conftest import invoke
 from tests.jaas_map.hand_oracle import chain_keypoints
-from typer.testing import CliRunner
 
 from advdex_common import jaas
 from advdex_common.skeleton import j0 as template_j0
 from advdex_common.store import open_store
-from jaas_map.cli import app
+from jaas_map.cli import main
 from jaas_map.convert import ConvertOptions, convert
 from jaas_map.keypoints import store_keypoints
 
@@ -48,12 +48,11 @@ def test_the_commands_write_keypoints_and_a_v2_replay_buffer(tmp_path, mano_epis
     np.savez(tmp_path / "a.npz", **mano_episode)
     np.savez(tmp_path / "b.npz", **{**mano_episode, "instruction": "öffne die Dose"})
     paths = [str(tmp_path / name) for name in ("a.npz", "b.npz", "s.zarr", "k.npz", "dp.zarr")]
-    runner = CliRunner()  # in this process: a jaas-map process spends seconds importing torch
     for args in (["convert", "--from", "mano", *paths[:2], "--out", paths[2]], ["keypoints", "--out", paths[3]],
                  ["export", paths[2], "--format", "diffusion_policy", "--out", paths[4]]):  # fmt: skip
-        result = runner.invoke(app, args, input=paths[2] + "\n")  # keypoints reads the store's path on stdin
-        assert result.exit_code == 0, result.output
-    assert runner.invoke(app, ["export", paths[2], "--format", "lerobot2", "--out", paths[4]]).exit_code != 0
+        result = invoke(main, *args, stdin=paths[2] + "\n")  # keypoints reads the store's path on stdin
+        assert result.code == 0, result.stderr
+    assert invoke(main, "export", paths[2], "--format", "lerobot2", "--out", paths[4]).code == 2
     store = open_store(str(tmp_path / "s.zarr"))
     saved = np.load(tmp_path / "k.npz")
     np.testing.assert_array_equal(saved["keypoints"], store_keypoints(store)[0])

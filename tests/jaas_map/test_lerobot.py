@@ -5,11 +5,18 @@ import json
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
+import pytest
 from scipy.spatial.transform import Rotation
-from tests.jaas_map.conftest import run
+from tests.conftest import invoke
 from tests.jaas_map.lerobot_fixture import GRIPPER_MAPPING, STATE_NAMES, gripper_jaas
 
 from advdex_common.store import open_store
+from jaas_map.cli import main
+
+
+@pytest.fixture(autouse=True)
+def in_tmp_path(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # the commands name their files relative to it
 
 
 def make_dataset(root, episodes=(5, 7), quat_norm=1.0):
@@ -38,7 +45,9 @@ def make_dataset(root, episodes=(5, 7), quat_norm=1.0):
 def test_lerobot_directory(tmp_path):
     states = make_dataset(tmp_path / "ds")
     (tmp_path / "map.yaml").write_text(GRIPPER_MAPPING)
-    out = run("jaas-map --from lerobot --mapping map.yaml ds --out ds.zarr", tmp_path, check=True).stdout.strip()
+    result = invoke(main, "--from", "lerobot", "--mapping", "map.yaml", "ds", "--out", "ds.zarr")
+    assert result.code == 0, result.stderr
+    out = result.stdout.strip()
     store = open_store(str(tmp_path / out))
     assert store.n_episodes == 2 and store.n_frames == 12 and store.fps == 15
     assert store.tasks == ["push the cube", "open the drawer"]
@@ -49,11 +58,11 @@ def test_lerobot_directory(tmp_path):
 def test_lerobot_mapping_errors(tmp_path):
     make_dataset(tmp_path / "ds", quat_norm=3.0)
     (tmp_path / "map.yaml").write_text(GRIPPER_MAPPING)
-    result = run("jaas-map --from lerobot --mapping map.yaml ds --out o.zarr", tmp_path)
-    assert result.returncode == 2 and "quaternion at frame 0 has norm 3.0000" in result.stderr
+    result = invoke(main, "--from", "lerobot", "--mapping", "map.yaml", "ds", "--out", "o.zarr")
+    assert result.code == 2 and "quaternion at frame 0 has norm 3.0000" in result.stderr
     (tmp_path / "bad.yaml").write_text(GRIPPER_MAPPING.replace("width: gripper_mm", "finger: gripper_mm"))
-    result = run("jaas-map --from lerobot --mapping bad.yaml ds --out o.zarr", tmp_path)
-    assert result.returncode == 2 and "unknown joints ['finger']" in result.stderr
-    result = run("jaas-map --from lerobot ds --out o.zarr", tmp_path)
-    assert result.returncode == 2 and "--mapping" in result.stderr
+    result = invoke(main, "--from", "lerobot", "--mapping", "bad.yaml", "ds", "--out", "o.zarr")
+    assert result.code == 2 and "unknown joints ['finger']" in result.stderr
+    result = invoke(main, "--from", "lerobot", "ds", "--out", "o.zarr")
+    assert result.code == 2 and "--mapping" in result.stderr
     assert not (tmp_path / "o.zarr").exists()

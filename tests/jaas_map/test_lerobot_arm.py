@@ -9,7 +9,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 from scipy.spatial.transform import Rotation
-from tests.in_process import invoke
+from tests.conftest import invoke
 
 from advdex_common.store import open_store
 from jaas_map.cli import main

@@ -10,7 +10,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
-from tests.in_process import invoke
+from tests.conftest import invoke
 from tests.jaas_map.data.make_lerobot_dataset import expected_lerobot_frames
 from tests.jaas_map.lerobot_fixture import FIXTURE, GRIPPER_MAPPING, expected, gripper_jaas
 

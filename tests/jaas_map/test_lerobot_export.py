@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
-from tests.in_process import invoke
+from tests.conftest import invoke
 from tests.jaas_map.lerobot_fixture import FIXTURE, GRIPPER_MAPPING
 
 from advdex_common import jaas

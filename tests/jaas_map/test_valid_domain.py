@@ -3,10 +3,22 @@
 
 import numpy as np
 import pytest
-from tests.jaas_map.conftest import run
+from tests.conftest import invoke
 
 from advdex_common.store import open_store
+from jaas_map.cli import main
 from jaas_map.examples import example_episode
+
+
+def convert(*args) -> None:
+    """``jaas-map --from ARGS``, which must succeed."""
+    result = invoke(main, "--from", *args)
+    assert result.code == 0, result.stderr
+
+
+@pytest.fixture(autouse=True)
+def in_tmp_path(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # the commands name their files relative to it
 
 
 def test_invalid_frames_are_masked_and_the_files_domain_is_used(tmp_path, mano_episode):
@@ -14,7 +26,7 @@ def test_invalid_frames_are_masked_and_the_files_domain_is_used(tmp_path, mano_e
     valid[[3, 4, 9]] = False
     np.savez(tmp_path / "a.npz", **mano_episode, valid=valid, domain="human_video")
     np.savez(tmp_path / "b.npz", **mano_episode, valid=valid.astype(np.uint8))  # 0/1 too; no domain
-    run("jaas-map --from mano a.npz b.npz --out s.zarr", tmp_path, check=True)
+    convert("mano", "a.npz", "b.npz", "--out", "s.zarr")
     store = open_store(str(tmp_path / "s.zarr"))
     mask = store.load("jaas_mask")
     for rows in (slice(0, 12), slice(12, 24)):
@@ -22,7 +34,7 @@ def test_invalid_frames_are_masked_and_the_files_domain_is_used(tmp_path, mano_e
     assert store.domains == ["human_video", "human"]  # b: the MANO default
     jaas = store.load("jaas")
     assert np.isfinite(jaas).all() and store.stats["count"][0] == 2 * valid.sum()  # stats skip invalid frames
-    run("jaas-map --from mano a.npz --out t.zarr --domain glove_override", tmp_path, check=True)
+    convert("mano", "a.npz", "--out", "t.zarr", "--domain", "glove_override")
     assert open_store(str(tmp_path / "t.zarr")).domains == ["glove_override"]  # --domain wins
 
 
@@ -30,7 +42,7 @@ def test_native_formats_read_valid_and_domain_too(tmp_path):
     episode = example_episode("dexh13", seed=0, frames=6, image_size=8)
     valid = np.array([True, True, False, True, True, True])
     np.savez(tmp_path / "d.npz", **episode, valid=valid, domain="dexh13_sim")
-    run("jaas-map --from dexh13 d.npz --out s.zarr", tmp_path, check=True)
+    convert("dexh13", "d.npz", "--out", "s.zarr")
     store = open_store(str(tmp_path / "s.zarr"))
     assert store.domains == ["dexh13_sim"] and not store.load("jaas_mask")[2].any()
     assert store.load("jaas_mask")[[0, 1, 3]].any(axis=1).all()
@@ -47,6 +59,6 @@ def test_native_formats_read_valid_and_domain_too(tmp_path):
 )
 def test_bad_valid_or_domain(tmp_path, mano_episode, extra, expected):
     np.savez(tmp_path / "x.npz", **mano_episode, **extra)
-    result = run(f"jaas-map --from mano x.npz --out {tmp_path / 'o.zarr'}", tmp_path)
-    assert result.returncode == 2 and result.stderr.startswith("error: ") and expected in result.stderr
+    result = invoke(main, "--from", "mano", tmp_path / "x.npz", "--out", tmp_path / "o.zarr")
+    assert result.code == 2 and result.stderr.startswith("error: ") and expected in result.stderr
     assert not (tmp_path / "o.zarr").exists()

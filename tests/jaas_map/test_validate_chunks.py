@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import zarr
 from tests.common.test_store_integrity import chunk_file, flip, small_store
-from tests.in_process import invoke
+from tests.conftest import invoke
 
 from jaas_map.cli import main
 
@@ -20,6 +20,12 @@ def store_url(tmp_path) -> str:
 def test_intact_store_validates(store_url):
     result = invoke(main, "validate", store_url)
     assert result.code == 0 and result.stdout.strip() == store_url
+
+
+def test_inspect_prints_its_tables_on_stderr_unless_quiet(store_url):
+    loud, quiet = invoke(main, "inspect", store_url), invoke(main, "inspect", "--quiet", store_url)
+    assert loud.code == quiet.code == 0 and loud.stdout == quiet.stdout == f"{store_url}\n"
+    assert "episodes" in loud.stderr and quiet.stderr == ""
 
 
 def test_missing_chunk_fails_even_quick(store_url):
