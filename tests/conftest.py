@@ -1,7 +1,8 @@
 """The two ways the tests run a tool: ``invoke`` runs its ``main()`` in this process (argv, stdin, exit code, as
 its console script would, without an interpreter start and torch import per call), ``shell`` runs a command line
 in bash as a user types it (the installed console scripts, pipes). Error cases and most runs use ``invoke``; a
-few end-to-end tests per tool use ``shell``."""
+few end-to-end tests per tool use ``shell``. Fixtures that build something several test directories read are
+built here, once per session."""
 
 from __future__ import annotations
 
@@ -11,7 +12,10 @@ import subprocess
 import sys
 from contextlib import redirect_stderr, redirect_stdout
 from dataclasses import dataclass
+from pathlib import Path
 from unittest import mock
+
+import pytest
 
 from advdex_common.cli import EXIT_BAD_INPUT, EXIT_INTERNAL
 
@@ -61,3 +65,29 @@ def shell(
     if check and result.returncode != 0:
         raise AssertionError(f"{command!r} failed ({result.returncode}):\n{result.stderr}")
     return result
+
+
+@dataclass
+class PipedRun:
+    root: Path  # the working directory: ex/*.npz, x.zarr
+    checkpoint: str  # the path advdex-train printed, relative to root (runs/ours-<time>)
+
+
+ONE_THREAD = {"OMP_NUM_THREADS": "1"}  # tiny models: one torch thread each is faster on a busy 2-core machine
+
+
+@pytest.fixture(scope="session")
+def piped_run(tmp_path_factory) -> PipedRun:
+    """The README's ``jaas-map --from mano ... | advdex-train`` (a tiny policy, 5 steps, the default recipe and
+    output) in a shell, once per session: advdex-train's tests read its checkpoint, advdex-eval's predict and
+    trials run on it."""
+    from tests.advdex_train.conftest import FAST, TINY_SETS
+
+    from jaas_map.examples import write_examples
+
+    root = tmp_path_factory.mktemp("piped")
+    write_examples("mano", root / "ex", n=2, frames=12)  # what `jaas-map example mano --out ex -n 2 --frames 12` writes
+    tiny = " ".join(TINY_SETS + FAST)
+    command = f"jaas-map --from mano ex/*.npz --out x.zarr --quiet | advdex-train --steps 5 --batch 8 {tiny} --quiet"
+    (checkpoint,) = shell(command, root, check=True, env=ONE_THREAD).stdout.split()
+    return PipedRun(root, checkpoint)

@@ -1,6 +1,6 @@
-"""advdex-eval's command line: shell-level runs on the real environment (results, video, Markdown, JSON; shards
-run apart and merged = the whole run, same seed = same trials across processes), bad input as one line with
-exit 2, and checkpoints that do not load."""
+"""advdex-eval's command line: a shell-level run on the real environment (results, video, Markdown, JSON), its
+shards run apart in this process and merged = the whole run (same seed = same trials across processes), bad
+input as one line with exit 2, and checkpoints that do not load."""
 
 from __future__ import annotations
 
@@ -51,9 +51,12 @@ def test_trials_video_markdown_then_shards_merged_equal_the_whole_run(tmp_path):
     assert video.shape == (11, 64, 64, 3) and video.std() > 5  # the reset and 10 control steps, not blank
     assert "| push_cube | 0/2 | 0.0% | [0.0%, 65.8%] | 0 |" in (tmp_path / "r.md").read_text()
 
-    shards = " & ".join(f"advdex-eval trials {QUICK} --shard {i}/2 --out s{i} --quiet" for i in range(2))
-    shell(f"{shards} & wait", tmp_path, check=True)
-    result = shell("ls -d s0 s1 | advdex-eval merge --out m --json --quiet", tmp_path, check=True)
+    shards = [tmp_path / f"s{i}" for i in range(2)]  # in this process: the same trials as the shell's process
+    for i, out in enumerate(shards):
+        assert invoke(main, "trials", *QUICK.split(), "--shard", f"{i}/2", "--out", out, "--quiet").code == 0
+    listed = "".join(f"{shard}\n" for shard in shards)  # what `ls -d s0 s1 | advdex-eval merge` reads
+    result = invoke(main, "merge", "--out", tmp_path / "m", "--json", "--quiet", stdin=listed)
+    assert result.code == 0, result.stderr
     merged = json.loads(result.stdout)
     drop = ("shard", "merged_from", "wall_s")
     assert without(merged, drop) == without(summary, drop)

@@ -16,7 +16,6 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import importlib
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -37,16 +36,12 @@ from advdex_eval.runner.registry import POLICIES, PolicyContext, PolicyEntry, Po
 from advdex_eval.runner.workers import WorkerConfig
 from advdex_eval.sim.render import rendering_error
 from advdex_eval.tasks import TASKS, protocol
+from jaas_map.cli import main as jaas_map
 
 ROOT = Path(__file__).resolve().parents[2]
 TASK = "press_button"
 SIZE = 32
 WIDTH = {"mano": None, "dexh13": 19, "gripper": 7}
-# python -c wrapper: the CLI with the test policy registered (as a user registers a policy of their own)
-CLI = (f"{sys.executable} -c \"import sys; sys.path.insert(0, '{ROOT}'); "
-       "from advdex_eval.runner.registry import register_policy; "
-       f"register_policy('press', '{TARGET}'); from advdex_eval.cli import main; sys.argv[0] = 'advdex-eval'; "
-       'main()"')  # fmt: skip
 
 
 @pytest.fixture(autouse=True)
@@ -326,11 +321,28 @@ def test_help_says_which_tasks_have_which_variant():
 # --- pipes ------------------------------------------------------------------------------------------------------
 
 
-def test_demos_pipe_into_jaas_map_and_inspect(tmp_path):
-    demos = f"{CLI} demos --embodiment mano --task {TASK} -n 2 --out d --policy press --image-size {SIZE} --workers 0"
-    result = shell(f"{demos} --quiet | jaas-map --from mano --out s.zarr --quiet | jaas-map inspect --json", tmp_path)
-    assert result.returncode == 0, result.stderr
-    summary = json.loads(result.stdout)
+def demos_pipe(demos: list[str], source: str, cwd: Path, in_shell: bool) -> dict:
+    """``advdex-eval demos ... | jaas-map --from SOURCE --out s.zarr | jaas-map inspect --json`` in a shell, or the
+    same three commands in this process (``cwd`` its working directory), each one's stdout the next one's stdin."""
+    commands = [(main, ["demos", *demos, "--quiet"]), (jaas_map, ["--from", source, "--out", "s.zarr", "--quiet"]),
+                (jaas_map, ["inspect", "--json"])]  # fmt: skip
+    if in_shell:
+        tools = {main: "advdex-eval", jaas_map: "jaas-map"}
+        pipe = " | ".join(f"{tools[tool]} {' '.join(args)}" for tool, args in commands)
+        return json.loads(shell(pipe, cwd, check=True, timeout=600).stdout)
+    piped = ""
+    for tool, args in commands:
+        result = invoke(tool, *args, stdin=piped)
+        assert result.code == 0, result.stderr
+        piped = result.stdout
+    return json.loads(piped)
+
+
+def test_demos_pipe_into_jaas_map_and_inspect(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    demos = ["--embodiment", "mano", "--task", TASK, "-n", "2", "--out", "d", "--policy", "press", "--image-size",
+             str(SIZE), "--workers", "0"]  # fmt: skip
+    summary = demos_pipe(demos, "mano", tmp_path, in_shell=False)
     assert summary["domains"] == {"human_glove": {"episodes": 2, "frames": summary["frames"]}}
     assert summary["tasks"][TASK]["episodes"] == 2 and summary["image"] == [SIZE, SIZE, 3]
     assert summary["tactile"] == 5 and summary["object_points"] == [1024, 3] and summary["object_pose"]
@@ -352,14 +364,13 @@ def scripted_missing() -> str | None:
 @pytest.mark.parametrize(("embodiment", "source", "domain"),
                          [("mano", "mano", "human_glove"), ("dexh13", "dexh13", "dexh13"),
                           ("gripper", "gripper", "gripper")])  # fmt: skip
-def test_scripted_demos_pipe_into_jaas_map(tmp_path, embodiment, source, domain):
+def test_scripted_demos_pipe_into_jaas_map(tmp_path, monkeypatch, embodiment, source, domain):
     if scripted_missing():
         pytest.skip(scripted_missing())
-    demos = f"advdex-eval demos --embodiment {embodiment} --task grasp_single -n 2 --out d --image-size {SIZE}"
-    pipe = f"{demos} --workers 0 --quiet | jaas-map --from {source} --out s.zarr --quiet | jaas-map inspect --json"
-    result = shell(pipe, tmp_path, timeout=600)
-    assert result.returncode == 0, result.stderr
-    summary = json.loads(result.stdout)
+    monkeypatch.chdir(tmp_path)
+    demos = ["--embodiment", embodiment, "--task", "grasp_single", "-n", "2", "--out", "d", "--image-size", str(SIZE),
+             "--workers", "0"]  # fmt: skip
+    summary = demos_pipe(demos, source, tmp_path, in_shell=embodiment == "mano")  # the README's pipe, in a shell
     assert summary["domains"] == {domain: {"episodes": 2, "frames": summary["frames"]}}
     assert summary["tasks"]["grasp_single"]["episodes"] == 2 and summary["image"] == [SIZE, SIZE, 3]
     assert summary["object_points"] == [1024, 3] and summary["object_pose"]

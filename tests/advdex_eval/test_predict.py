@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 import torch
 import zarr
-from tests.advdex_train.conftest import FAST, TINY, TINY_SETS
+from tests.advdex_train.conftest import TINY
 from tests.common.conftest import one_thread  # noqa: F401 (autouse: one torch thread in this module)
-from tests.conftest import invoke, shell
+from tests.conftest import ONE_THREAD, invoke, shell
 
 from advdex_common.jaas import JAAS_DIM
 from advdex_common.policy import AdvDexPolicy, CheckpointPolicy, PolicyConfig, save_checkpoint
@@ -33,27 +33,15 @@ H = TINY["horizon"]  # 4
 LENGTHS = (6, 3)  # the in-process store's episodes: the second is shorter than the horizon
 
 
-# tiny models: one thread each is faster, and a busy 2-core machine does not stall torch's thread pairs
-ONE_THREAD = {"OMP_NUM_THREADS": "1"}
-
-
 @pytest.fixture(scope="module")
-def chain(tmp_path_factory):
-    """jaas-map example | jaas-map --from mano | advdex-train --steps 5 (tiny policy), then the checkpoint's two
-    push_cube trials started in the background (they run while the predict test runs)."""
-    from jaas_map.examples import write_examples
-
-    root = tmp_path_factory.mktemp("chain")
-    write_examples("mano", root / "ex", n=2, frames=12)  # what `jaas-map example mano --out ex -n 2 --frames 12` writes
-    tiny = " ".join(TINY_SETS + FAST)
-    shell(f"jaas-map --from mano ex/*.npz --out x.zarr --quiet | advdex-train --steps 5 --batch 8 {tiny} --out ckpt "
-          "--quiet", root, check=True, env=ONE_THREAD)  # fmt: skip
-    trials = subprocess.Popen(
-        ["bash", "-c", "advdex-eval trials --policy ckpt --tasks push_cube --trials 2 --image-size 32 --time-limit 1 "
-                       "--out r --quiet"],
-        cwd=root, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env={**os.environ, **ONE_THREAD},
-    )  # fmt: skip
-    yield root, trials
+def chain(piped_run):
+    """The checkpoint of ``jaas-map --from mano | advdex-train`` (tests/conftest.py), and its two push_cube trials
+    started in the background (they run while the predict test runs)."""
+    command = (f"advdex-eval trials --policy {piped_run.checkpoint} --tasks push_cube --trials 2 --image-size 32 "
+               "--time-limit 1 --out r --quiet")  # fmt: skip
+    trials = subprocess.Popen(["bash", "-c", command], cwd=piped_run.root, stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True, env={**os.environ, **ONE_THREAD})  # fmt: skip
+    yield piped_run, trials
     if trials.poll() is None:
         trials.kill()
         trials.communicate()
@@ -61,8 +49,9 @@ def chain(tmp_path_factory):
 
 @needs_exe
 def test_predict_pipes_into_hand_metrics(chain):
-    root, _ = chain
-    command = "advdex-eval predict --ckpt ckpt x.zarr --every 4 | hand-metrics --json --bootstrap 0"
+    run, _ = chain
+    root = run.root
+    command = f"advdex-eval predict --ckpt {run.checkpoint} x.zarr --every 4 | hand-metrics --json --bootstrap 0"
     result = shell(command, root, check=True, env=ONE_THREAD)
     summary = json.loads(result.stdout)
     assert summary["input"] == "x.pred.zarr" and summary["n_samples"] == 6  # frames 0, 4, 8 of 2 episodes of 12
@@ -70,7 +59,7 @@ def test_predict_pipes_into_hand_metrics(chain):
         assert math.isfinite(summary[key]), key
     preds = open_predictions(root / "x.pred.zarr")
     assert preds.pred.shape == (6, H, JAAS_DIM) and preds.object_points is not None
-    assert preds.source_store == str(root / "x.zarr") and preds.checkpoint == str(root / "ckpt")
+    assert preds.source_store == str(root / "x.zarr") and preds.checkpoint == str(root / run.checkpoint)
     assert "6 samples (every 4 frames of 2 episodes)" in result.stderr
 
 
@@ -210,12 +199,13 @@ def test_bad_input_is_one_line_and_exit_2(toy, tmp_path):
 
 @needs_exe
 def test_trials_of_the_trained_checkpoint(chain):  # last: the trials ran meanwhile, in the background
-    root, trials = chain
-    out, err = trials.communicate(timeout=300)
+    run, trials = chain
+    root = run.root
+    out, err = trials.communicate()
     assert trials.returncode == 0, err
     assert out == "r/summary.json\n"
     summary = json.loads((root / "r" / "summary.json").read_text())
-    assert summary["policy"] == "ckpt" and summary["complete"] and summary["plan_size"] == 2
+    assert summary["policy"] == run.checkpoint and summary["complete"] and summary["plan_size"] == 2
     task = summary["tasks"]["push_cube"]
     assert task["n_trials"] == 2 and task["n_error"] == 0 and 0 <= task["success_rate"] <= 1
     records = [json.loads(line) for line in (root / "r" / "trials.jsonl").read_text().splitlines()]

@@ -7,8 +7,8 @@ import shutil
 import numpy as np
 import pytest
 import zarr
-from tests.advdex_train.conftest import FAST, TINY_SETS, make_store, tiny_args
-from tests.conftest import invoke, shell
+from tests.advdex_train.conftest import make_store, tiny_args
+from tests.conftest import invoke
 
 from advdex_common.policy import load_checkpoint
 from advdex_train.cli import main
@@ -17,20 +17,14 @@ needs_exe = pytest.mark.skipif(shutil.which("advdex-train") is None, reason="con
 
 
 @needs_exe
-def test_jaas_map_pipe_trains_with_the_default_recipe(tmp_path):
-    from jaas_map.examples import write_examples
-
-    write_examples("mano", tmp_path / "ex", n=2, frames=12)  # what `jaas-map example mano --out ex -n 2` writes
-    tiny = " ".join(TINY_SETS + FAST)
-    result = shell(f"jaas-map --from mano ex/*.npz --out x.zarr | advdex-train --steps 5 --batch 8 {tiny}", tmp_path,
-                   check=True)  # fmt: skip
-    (path,) = result.stdout.split()
-    assert path.startswith("runs/ours-")
-    model = load_checkpoint(tmp_path / path)
+def test_jaas_map_pipe_trains_with_the_default_recipe(piped_run):
+    path = piped_run.root / piped_run.checkpoint
+    assert piped_run.checkpoint.startswith("runs/ours-")
+    model = load_checkpoint(path)
     assert model.domains == ["human", "(unused)"]  # one domain: a second, never-drawn discriminator class
-    config = json.loads((tmp_path / path / "config.json").read_text())
+    config = json.loads((path / "config.json").read_text())
     assert config["recipe"]["name"] == "ours" and config["step"] == 5 and config["train"]["augment"] is True
-    manifest = json.loads((tmp_path / path / "MANIFEST.json").read_text())["files"]
+    manifest = json.loads((path / "MANIFEST.json").read_text())["files"]
     assert {"training_state/optimizer.safetensors", "training_state/state.json", "metrics.jsonl"} <= set(manifest)
 
 
