@@ -106,8 +106,8 @@ class Oracle:
     def act(self, observation):
         state, mask = np.array(observation["state"], np.float32), np.array(observation["state_mask"], bool)
         state[ORACLE], mask[ORACLE] = self.env.object_pose(self.env.info["target"])[:3], True
-        chunk, chunk_mask = self.inner.act({"image": observation["image"], "state": state, "state_mask": mask,
-                                            "instruction": observation["instruction"], "time": observation["time"]})  # fmt: skip
+        seen = {**{k: observation[k] for k in ("image", "instruction", "time")}, "state": state, "state_mask": mask}
+        chunk, chunk_mask = self.inner.act(seen)
         chunk_mask = np.array(chunk_mask)
         chunk_mask[..., 54:] = False  # the left hand is the oracle's, not a command
         return chunk, chunk_mask

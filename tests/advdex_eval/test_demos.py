@@ -15,16 +15,14 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import importlib
-import io
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 from tests.advdex_eval.press_policy import TARGET, PressPolicy
+from tests.conftest import invoke, shell
 
 from advdex_common.errors import InputError
 from advdex_eval import demos
@@ -39,17 +37,12 @@ from advdex_eval.runner.registry import POLICIES, PolicyContext, PolicyEntry, Po
 from advdex_eval.runner.workers import WorkerConfig
 from advdex_eval.sim.render import rendering_error
 from advdex_eval.tasks import TASKS, protocol
+from jaas_map.cli import main as jaas_map
 
 ROOT = Path(__file__).resolve().parents[2]
 TASK = "press_button"
 SIZE = 32
-WIDTH = {"human": None, "dexh13": 19, "gripper": 7}
-SIM = {"human": "mano", "dexh13": "dexh13", "gripper": "gripper"}
-# python -c wrapper: the CLI with the test policy registered (as a user registers a policy of their own)
-CLI = (f"{sys.executable} -c \"import sys; sys.path.insert(0, '{ROOT}'); "
-       "from advdex_eval.runner.registry import register_policy; "
-       f"register_policy('press', '{TARGET}'); from advdex_eval.cli import main; sys.argv[0] = 'advdex-eval'; "
-       'main()"')  # fmt: skip
+WIDTH = {"mano": None, "dexh13": 19, "gripper": 7}
 
 
 @pytest.fixture(autouse=True)
@@ -64,31 +57,16 @@ def needs_rendering():
         pytest.skip(rendering_error())
 
 
-def run(command: str, cwd, timeout: float = 300) -> subprocess.CompletedProcess:
-    return subprocess.run(["bash", "-o", "pipefail", "-c", command], cwd=cwd, capture_output=True, text=True,
-                          timeout=timeout)  # fmt: skip
-
-
-def cli(monkeypatch, capsys, *args: str) -> tuple[int, str, str]:
-    monkeypatch.setattr(sys, "argv", ["advdex-eval", *args])
-    monkeypatch.setattr(sys, "stdin", io.StringIO(""))
-    with pytest.raises(SystemExit) as exit_:
-        main()
-    out, err = capsys.readouterr()
-    return exit_.value.code, out, err
-
-
 def record_one(tmp_path: Path, embodiment: str, labels: str = "glove", seed: int = 0, k: int = 0):
     """One press_button episode recorded by the Recorder on run_trial, as a worker does; also the JAAS state of
     env.observation() at every frame. Returns (record, arrays of the file, states)."""
-    sim = SIM[embodiment]
-    domain = "human_video" if labels == "video" else demos.DOMAINS[sim]
-    context = PolicyContext(sim, (TASK,), 10.0, seed)
-    config = WorkerConfig(PolicySpec("press", TARGET), context, embodiment=sim, image_size=SIZE,
+    domain = "human_video" if labels == "video" else demos.DOMAINS[embodiment]
+    context = PolicyContext(embodiment, (TASK,), 10.0, seed)
+    config = WorkerConfig(PolicySpec("press", TARGET), context, embodiment=embodiment, image_size=SIZE,
                           watch_argument=RecordSettings(str(tmp_path), labels, domain, True, seed))  # fmt: skip
     recorder = Recorder(config)
     make = video_env if labels == "video" else TaskEnv
-    env = make(TASK, embodiment=sim, image_size=SIZE, render=False)
+    env = make(TASK, embodiment=embodiment, image_size=SIZE, render=False)
     trial = Trial(k, k, episode_spec(TASK, seed, k))
     states = []
     recorder.begin(trial)
@@ -107,13 +85,13 @@ def record_one(tmp_path: Path, embodiment: str, labels: str = "glove", seed: int
 # --- the files --------------------------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("embodiment", ["human", "dexh13", "gripper"])
+@pytest.mark.parametrize("embodiment", ["mano", "dexh13", "gripper"])
 def test_a_file_holds_the_episode_from_the_simulator(tmp_path, embodiment):
     record, a, states = record_one(tmp_path, embodiment)
     assert record["status"] == "success" and record["file"] == "press_button-0000.npz"
     frames = record["steps"] + 1  # the reset, then the state after every control step
     assert record["frames"] == frames == len(states)
-    if embodiment == "human":
+    if embodiment == "mano":
         assert a["transl"].shape == (frames, 3) and a["global_orient"].shape == (frames, 3)
         assert a["hand_pose"].shape == (frames, 45) and a["transl"].dtype == np.float32
         assert a["tactile"].shape == (frames, 5) and "qpos" not in a
@@ -124,7 +102,7 @@ def test_a_file_holds_the_episode_from_the_simulator(tmp_path, embodiment):
     assert a["object_points"].shape == (1024, 3) and a["object_pose"].shape == (frames, 7)
     np.testing.assert_allclose(np.linalg.norm(a["object_pose"][:, 3:], axis=1), 1.0, atol=1e-5)
     assert str(a["instruction"]) == "press the red button" and str(a["task"]) == TASK and str(a["side"]) == "right"
-    assert float(a["fps"]) == 10.0 and str(a["domain"]) == demos.DOMAINS[SIM[embodiment]]
+    assert float(a["fps"]) == 10.0 and str(a["domain"]) == demos.DOMAINS[embodiment]
     np.testing.assert_allclose(a["time"], 0.1 * np.arange(frames), atol=1e-9)  # the first frame is the reset
     assert str(a["object_body"]) == "button" and a["object_pose"][-1, 2] < a["object_pose"][0, 2] - 0.008  # pressed
     assert bool(a["success"]) and int(a["episode_seed"]) == episode_spec(TASK, 0, 0).seed
@@ -135,7 +113,7 @@ def test_mano_labels_through_jaas_map_reproduce_the_simulator_state(tmp_path):
     from advdex_common.store import open_store
     from jaas_map.convert import ConvertOptions, convert
 
-    record, a, states = record_one(tmp_path, "human")
+    record, a, states = record_one(tmp_path, "mano")
     store = open_store(convert([str(tmp_path / record["file"])], str(tmp_path / "s.zarr"),
                                ConvertOptions(source="mano", quiet=True)))  # fmt: skip
     np.testing.assert_allclose(store.load("jaas")[:, :54], states[:, :54], atol=1e-5)
@@ -145,7 +123,7 @@ def test_mano_labels_through_jaas_map_reproduce_the_simulator_state(tmp_path):
 
 
 def test_tactile_is_the_fingertip_normal_force(tmp_path):
-    _, a, _ = record_one(tmp_path, "human")
+    _, a, _ = record_one(tmp_path, "mano")
     tactile = a["tactile"]
     assert (tactile >= 0).all() and not tactile[0].any()  # at home nothing touches
     assert tactile[-1, 2] > 1.0  # the middle fingertip presses the 2 N spring at the end
@@ -193,10 +171,10 @@ def test_video_demos_differ_from_glove_by_the_noise_and_jaas_map_masks_dropped_f
     from jaas_map.convert import ConvertOptions, convert
 
     for seed in range(8):  # the first seed whose episode 0 has dropped frames (they are seeded per episode)
-        video_record, video, _ = record_one(tmp_path / f"v{seed}", "human", "video", seed)
+        video_record, video, _ = record_one(tmp_path / f"v{seed}", "mano", "video", seed)
         if (~video["valid"]).any():
             break
-    glove_record, glove, _ = record_one(tmp_path / "g", "human", "glove", seed)
+    glove_record, glove, _ = record_one(tmp_path / "g", "mano", "glove", seed)
     assert len(glove["transl"]) == len(video["transl"])  # the same episode: the camera does not move the physics
     valid = video["valid"]
     assert valid.dtype == bool and valid[0] and (~valid).any()
@@ -277,8 +255,8 @@ def test_workers_keep_the_same_first_successes_and_summary(tmp_path):
     assert not [p for p in (tmp_path / "pool").iterdir() if p.name.startswith(".")]  # no staging left
 
 
-def test_failures_are_counted_and_too_few_successes_exit_1(tmp_path, monkeypatch, capsys):
-    code, out, err = cli(monkeypatch, capsys, "demos", "--embodiment", "dexh13", "--task", "grasp_single", "-n", "1",
+def test_failures_are_counted_and_too_few_successes_exit_1(tmp_path):
+    code, out, err = invoke(main, "demos", "--embodiment", "dexh13", "--task", "grasp_single", "-n", "1",
                          "--out", str(tmp_path / "d"), "--policy", "random", "--image-size", str(SIZE),
                          "--time-limit", "0.3", "--max-attempts", "2", "--workers", "0", "--json")  # fmt: skip
     assert code == 1 and "error: only 0 of 1 grasp_single demonstrations succeeded in 2 episodes" in err
@@ -289,16 +267,16 @@ def test_failures_are_counted_and_too_few_successes_exit_1(tmp_path, monkeypatch
     assert json.loads((tmp_path / "d" / "demos.json").read_text())["n_failures"] == 2
 
 
-def test_overwrite_and_keep_failures(tmp_path, monkeypatch, capsys):
+def test_overwrite_and_keep_failures(tmp_path):
     base = ["demos", "--embodiment", "gripper", "--task", TASK, "--image-size", str(SIZE), "--workers", "0",
             "--quiet", "--out", str(tmp_path / "d"), "--policy"]  # fmt: skip
-    code, out, _ = cli(monkeypatch, capsys, *base, "press", "-n", "2")
+    code, out, _ = invoke(main, *base, "press", "-n", "2")
     assert code == 0 and out.split() == [str(tmp_path / "d" / f"press_button-000{k}.npz") for k in range(2)]
-    code, _, err = cli(monkeypatch, capsys, *base, "press", "-n", "1")
+    code, _, err = invoke(main, *base, "press", "-n", "1")
     assert code == 2 and "demos.json exists; pass --overwrite" in err
-    code, out, _ = cli(monkeypatch, capsys, *base, "press", "-n", "1", "--overwrite")
+    code, out, _ = invoke(main, *base, "press", "-n", "1", "--overwrite")
     assert code == 0 and sorted(p.name for p in (tmp_path / "d").glob("*.npz")) == ["press_button-0000.npz"]
-    code, out, _ = cli(monkeypatch, capsys, *base, "random", "-n", "1", "--overwrite", "--keep-failures",
+    code, out, _ = invoke(main, *base, "random", "-n", "1", "--overwrite", "--keep-failures",
                        "--max-attempts", "1", "--time-limit", "0.2", "--json")  # fmt: skip
     assert code == 1 and json.loads(out)["failures"][0]["file"] == "failures/press_button-0000.npz"
     with np.load(tmp_path / "d" / "failures" / "press_button-0000.npz") as data:
@@ -312,23 +290,23 @@ def test_overwrite_and_keep_failures(tmp_path, monkeypatch, capsys):
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["--embodiment", "robot", "--task", TASK], "unknown embodiment 'robot'; expected one of human, dexh13"),
-        (["--embodiment", "human", "--task", "juggle"], "unknown task 'juggle'; expected one of grasp_single"),
-        (["--embodiment", "dexh13", "--task", TASK, "--labels", "video"], "--labels video is for the human hand only"),
-        (["--embodiment", "human", "--task", TASK, "--labels", "mocap"], "unknown --labels 'mocap'; expected one of"),
-        (["--embodiment", "human", "--task", "push_cube", "--objects", "unseen"],
+        (["--embodiment", "robot", "--task", TASK], "unknown embodiment 'robot'; expected one of mano, dexh13"),
+        (["--embodiment", "mano", "--task", "juggle"], "unknown task 'juggle'; expected one of grasp_single"),
+        (["--embodiment", "dexh13", "--task", TASK, "--labels", "video"], "--labels video is for the human hand"),
+        (["--embodiment", "mano", "--task", TASK, "--labels", "mocap"], "unknown --labels 'mocap'; expected one of"),
+        (["--embodiment", "mano", "--task", "push_cube", "--objects", "unseen"],
          "task 'push_cube' has no unseen_objects variant (--objects unseen); it has --env shifted; --objects unseen "
          "works for grasp_single, grasp_multi"),
-        (["--embodiment", "human", "--task", "grasp_single", "--objects", "unseen", "--env", "shifted"],
+        (["--embodiment", "mano", "--task", "grasp_single", "--objects", "unseen", "--env", "shifted"],
          "no task variant has both"),
-        (["--embodiment", "human", "--task", TASK, "--env", "moon"], "unknown --env 'moon'; expected one of default"),
-        (["--embodiment", "human", "--task", TASK, "--policy", "nope"], "unknown policy 'nope'"),
-        (["--embodiment", "human", "--task", TASK, "--control-hz", "7"], "the control rate must divide it"),
-        (["--embodiment", "human", "--task", TASK, "--max-attempts", "1"], "--max-attempts 1 is less than -n 2"),
+        (["--embodiment", "mano", "--task", TASK, "--env", "moon"], "unknown --env 'moon'; expected one of default"),
+        (["--embodiment", "mano", "--task", TASK, "--policy", "nope"], "unknown policy 'nope'"),
+        (["--embodiment", "mano", "--task", TASK, "--control-hz", "7"], "the control rate must divide it"),
+        (["--embodiment", "mano", "--task", TASK, "--max-attempts", "1"], "--max-attempts 1 is less than -n 2"),
     ],
 )  # fmt: skip
-def test_bad_input_is_one_line_and_exit_2(tmp_path, monkeypatch, capsys, args, message):
-    code, out, err = cli(monkeypatch, capsys, "demos", *args, "-n", "2", "--out", str(tmp_path / "d"))
+def test_bad_input_is_one_line_and_exit_2(tmp_path, args, message):
+    code, out, err = invoke(main, "demos", *args, "-n", "2", "--out", str(tmp_path / "d"))
     assert code == 2 and out == "" and err.startswith("error: ") and len(err.strip().splitlines()) == 1
     assert message in err
     assert not (tmp_path / "d").exists()
@@ -344,11 +322,28 @@ def test_help_says_which_tasks_have_which_variant():
 # --- pipes ------------------------------------------------------------------------------------------------------
 
 
-def test_demos_pipe_into_jaas_map_and_inspect(tmp_path):
-    demos = f"{CLI} demos --embodiment human --task {TASK} -n 2 --out d --policy press --image-size {SIZE} --workers 0"
-    result = run(f"{demos} --quiet | jaas-map --from mano --out s.zarr --quiet | jaas-map inspect --json", tmp_path)
-    assert result.returncode == 0, result.stderr
-    summary = json.loads(result.stdout)
+def demos_pipe(demos: list[str], source: str, cwd: Path, in_shell: bool) -> dict:
+    """``advdex-eval demos ... | jaas-map --from SOURCE --out s.zarr | jaas-map inspect --json`` in a shell, or the
+    same three commands in this process (``cwd`` its working directory), each one's stdout the next one's stdin."""
+    commands = [(main, ["demos", *demos, "--quiet"]), (jaas_map, ["--from", source, "--out", "s.zarr", "--quiet"]),
+                (jaas_map, ["inspect", "--json"])]  # fmt: skip
+    if in_shell:
+        tools = {main: "advdex-eval", jaas_map: "jaas-map"}
+        pipe = " | ".join(f"{tools[tool]} {' '.join(args)}" for tool, args in commands)
+        return json.loads(shell(pipe, cwd, check=True, timeout=600).stdout)
+    piped = ""
+    for tool, args in commands:
+        result = invoke(tool, *args, stdin=piped)
+        assert result.code == 0, result.stderr
+        piped = result.stdout
+    return json.loads(piped)
+
+
+def test_demos_pipe_into_jaas_map_and_inspect(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    demos = ["--embodiment", "mano", "--task", TASK, "-n", "2", "--out", "d", "--policy", "press", "--image-size",
+             str(SIZE), "--workers", "0"]  # fmt: skip
+    summary = demos_pipe(demos, "mano", tmp_path, in_shell=False)
     assert summary["domains"] == {"human_glove": {"episodes": 2, "frames": summary["frames"]}}
     assert summary["tasks"][TASK]["episodes"] == 2 and summary["image"] == [SIZE, SIZE, 3]
     assert summary["tactile"] == 5 and summary["object_points"] == [1024, 3] and summary["object_pose"]
@@ -368,17 +363,16 @@ def scripted_missing() -> str | None:
 
 
 @pytest.mark.parametrize(("embodiment", "source", "domain"),
-                         [("human", "mano", "human_glove"), ("dexh13", "dexh13", "dexh13"),
+                         [("mano", "mano", "human_glove"), ("dexh13", "dexh13", "dexh13"),
                           ("gripper", "gripper", "gripper")])  # fmt: skip
-def test_scripted_demos_pipe_into_jaas_map(tmp_path, embodiment, source, domain):
+def test_scripted_demos_pipe_into_jaas_map(tmp_path, monkeypatch, embodiment, source, domain):
     if scripted_missing():
         pytest.skip(scripted_missing())
-    demos = f"advdex-eval demos --embodiment {embodiment} --task grasp_single -n 2 --out d --image-size {SIZE}"
-    pipe = f"{demos} --workers 0 --quiet | jaas-map --from {source} --out s.zarr --quiet | jaas-map inspect --json"
-    result = run(pipe, tmp_path, timeout=600)
-    assert result.returncode == 0, result.stderr
-    summary = json.loads(result.stdout)
+    monkeypatch.chdir(tmp_path)
+    demos = ["--embodiment", embodiment, "--task", "grasp_single", "-n", "2", "--out", "d", "--image-size", str(SIZE),
+             "--workers", "0"]  # fmt: skip
+    summary = demos_pipe(demos, source, tmp_path, in_shell=embodiment == "mano")  # the README's pipe, in a shell
     assert summary["domains"] == {domain: {"episodes": 2, "frames": summary["frames"]}}
     assert summary["tasks"]["grasp_single"]["episodes"] == 2 and summary["image"] == [SIZE, SIZE, 3]
     assert summary["object_points"] == [1024, 3] and summary["object_pose"]
-    assert summary["tactile"] == (5 if embodiment == "human" else None)
+    assert summary["tactile"] == (5 if embodiment == "mano" else None)

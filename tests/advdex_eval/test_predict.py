@@ -1,6 +1,6 @@
 """advdex-eval predict: the documented shell chain (jaas-map | advdex-train, predict | hand-metrics) and trials of
 the trained checkpoint; in process: shapes, ground truth padded at an episode's end, object points moved by
-their poses, predictions independent of --batch-size and --every, CheckpointPolicy's reseed / act_batch, and bad
+their poses, predictions independent of --batch and --every, CheckpointPolicy's reseed / act_batch, and bad
 input as one line with exit 2."""
 
 from __future__ import annotations
@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 import torch
 import zarr
-from tests.advdex_eval.test_cli import cli
-from tests.advdex_train.conftest import FAST, TINY, TINY_SETS
+from tests.advdex_train.conftest import TINY
+from tests.conftest import ONE_THREAD, invoke, shell
 from tests.policy.conftest import one_thread  # noqa: F401 (autouse: one torch thread in this module)
 
 from advdex_common.jaas import JAAS_DIM
@@ -24,6 +24,7 @@ from advdex_common.predictions import open_predictions
 from advdex_common.rotations import quat_to_matrix
 from advdex_common.store import Episode, open_store, write_store
 from advdex_common.store.actions import policy_stats
+from advdex_eval.cli import main
 from advdex_eval.predict import predict_store, sample_frames
 from advdex_policy import AdvDexPolicy, CheckpointPolicy, PolicyConfig, save_checkpoint
 
@@ -32,34 +33,15 @@ H = TINY["horizon"]  # 4
 LENGTHS = (6, 3)  # the in-process store's episodes: the second is shorter than the horizon
 
 
-# tiny models: one thread each is faster, and a busy 2-core machine does not stall torch's thread pairs
-ONE_THREAD = {**os.environ, "OMP_NUM_THREADS": "1"}
-
-
-def shell(command: str, cwd, timeout: float = 300) -> subprocess.CompletedProcess:
-    result = subprocess.run(["bash", "-o", "pipefail", "-c", command], cwd=cwd, capture_output=True, text=True,
-                            timeout=timeout, env=ONE_THREAD)  # fmt: skip
-    assert result.returncode == 0, f"{command!r} failed ({result.returncode}):\n{result.stderr}"
-    return result
-
-
 @pytest.fixture(scope="module")
-def chain(tmp_path_factory):
-    """jaas-map example | jaas-map --from mano | advdex-train --steps 5 (tiny policy), then the checkpoint's two
-    push_cube trials started in the background (they run while the predict test runs)."""
-    from jaas_map.examples import write_examples
-
-    root = tmp_path_factory.mktemp("chain")
-    write_examples("mano", root / "ex", n=2, frames=12)  # what `jaas-map example mano --out ex -n 2 --frames 12` writes
-    tiny = " ".join(TINY_SETS + FAST)
-    shell(f"jaas-map --from mano ex/*.npz --out x.zarr --quiet | advdex-train --steps 5 --batch 8 {tiny} --out ckpt "
-          "--quiet", root)  # fmt: skip
-    trials = subprocess.Popen(
-        ["bash", "-c", "advdex-eval trials --policy ckpt --tasks push_cube --trials 2 --image-size 32 --time-limit 1 "
-                       "--out r --quiet"],
-        cwd=root, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ONE_THREAD,
-    )  # fmt: skip
-    yield root, trials
+def chain(piped_run):
+    """The checkpoint of ``jaas-map --from mano | advdex-train`` (tests/conftest.py), and its two push_cube trials
+    started in the background (they run while the predict test runs)."""
+    command = (f"advdex-eval trials --policy {piped_run.checkpoint} --tasks push_cube --trials 2 --image-size 32 "
+               "--time-limit 1 --out r --quiet")  # fmt: skip
+    trials = subprocess.Popen(["bash", "-c", command], cwd=piped_run.root, stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True, env={**os.environ, **ONE_THREAD})  # fmt: skip
+    yield piped_run, trials
     if trials.poll() is None:
         trials.kill()
         trials.communicate()
@@ -67,15 +49,17 @@ def chain(tmp_path_factory):
 
 @needs_exe
 def test_predict_pipes_into_hand_metrics(chain):
-    root, _ = chain
-    result = shell("advdex-eval predict --ckpt ckpt x.zarr --every 4 | hand-metrics --json --bootstrap 0", root)
+    run, _ = chain
+    root = run.root
+    command = f"advdex-eval predict --ckpt {run.checkpoint} x.zarr --every 4 | hand-metrics --json --bootstrap 0"
+    result = shell(command, root, check=True, env=ONE_THREAD)
     summary = json.loads(result.stdout)
     assert summary["input"] == "x.pred.zarr" and summary["n_samples"] == 6  # frames 0, 4, 8 of 2 episodes of 12
     for key in ("mpjpe_mm", "mwte_mm", "pa_mpjpe_mm", "d_ho_mm"):
         assert math.isfinite(summary[key]), key
     preds = open_predictions(root / "x.pred.zarr")
     assert preds.pred.shape == (6, H, JAAS_DIM) and preds.object_points is not None
-    assert preds.source_store == str(root / "x.zarr") and preds.checkpoint == str(root / "ckpt")
+    assert preds.source_store == str(root / "x.zarr") and preds.checkpoint == str(root / run.checkpoint)
     assert "6 samples (every 4 frames of 2 episodes)" in result.stderr
 
 
@@ -121,10 +105,10 @@ def test_sample_frames_every_k():
     assert sample_frames(np.array([3]), 1)[1].tolist() == [0, 1, 2]
 
 
-def test_shapes_ground_truth_padding_and_object_points(toy, tmp_path, monkeypatch, capsys):
+def test_shapes_ground_truth_padding_and_object_points(toy, tmp_path):
     url, ckpt = toy
-    code, out, err = cli(monkeypatch, capsys, "predict", "--ckpt", ckpt, url, "--every", "2", "--out",
-                         tmp_path / "p.zarr", "--batch-size", "2", "--quiet")  # fmt: skip
+    code, out, err = invoke(main, "predict", "--ckpt", ckpt, url, "--every", "2", "--out",
+                         tmp_path / "p.zarr", "--batch", "2", "--quiet")  # fmt: skip
     assert code == 0 and out == f"{tmp_path / 'p.zarr'}\n" and err == ""
     p = open_predictions(tmp_path / "p.zarr")
     assert p.sample_episode.tolist() == [0, 0, 0, 1, 1] and p.sample_frame.tolist() == [0, 2, 4, 0, 2]
@@ -176,7 +160,7 @@ def test_checkpoint_policy_reseed_and_act_batch(toy):
     assert chunks.shape == (1, H, JAAS_DIM) and np.array_equal(chunks[0], chunk) and np.array_equal(masks[0], mask)
 
 
-def test_bad_input_is_one_line_and_exit_2(toy, tmp_path, monkeypatch, capsys):
+def test_bad_input_is_one_line_and_exit_2(toy, tmp_path):
     url, ckpt = toy
     v2 = shutil.copytree(url, tmp_path / "v2.zarr")
     zarr.open_group(str(v2), mode="r+").attrs["jaas_version"] = 2
@@ -193,7 +177,7 @@ def test_bad_input_is_one_line_and_exit_2(toy, tmp_path, monkeypatch, capsys):
         ([noimg], "noimg.zarr: the store has no data/image"),
         ([url, "--horizon", "5"], "--horizon must be in 1..4 (the checkpoint's horizon), got 5"),
         ([url, "--device", "tpu"], "--device must be auto, cpu, cuda or cuda:N, got 'tpu'"),
-        ([url, "--batch-size", "0"], "--batch-size must be a positive integer, got 0"),
+        ([url, "--batch", "0"], "--batch must be a positive integer, got 0"),
         ([url, "--threads", "0"], "--threads must be a positive integer, got 0"),
         ([url, url], "Got unexpected extra argument"),
         ([url, "--out", tmp_path / "taken.zarr"], "taken.zarr exists; pass --overwrite to replace it"),
@@ -202,25 +186,26 @@ def test_bad_input_is_one_line_and_exit_2(toy, tmp_path, monkeypatch, capsys):
         full = ["predict", *args, *([] if "--ckpt" in args else ["--ckpt", ckpt])]
         if "--out" not in args:
             full += ["--out", tmp_path / "out.zarr"]
-        code, out, err = cli(monkeypatch, capsys, *full, "--quiet")
+        code, out, err = invoke(main, *full, "--quiet")
         assert code == 2 and out == "", args
         assert err.startswith("error: ") and err.count("\n") == 1 and message in err, (args, err)
         assert not (tmp_path / "out.zarr").exists()
-    code, _, err = cli(monkeypatch, capsys, "predict", "--ckpt", "-", "--out", tmp_path / "o.zarr", stdin=f"{ckpt}\n")
+    code, _, err = invoke(main, "predict", "--ckpt", "-", "--out", tmp_path / "o.zarr", stdin=f"{ckpt}\n")
     assert code == 2 and "--ckpt - reads the checkpoint from stdin, so give STORE as an argument" in err
-    code, out, _ = cli(monkeypatch, capsys, "predict", "--ckpt", "-", url, "--out", tmp_path / "o.zarr", "--quiet",
+    code, out, _ = invoke(main, "predict", "--ckpt", "-", url, "--out", tmp_path / "o.zarr", "--quiet",
                        stdin=f"{ckpt}\n")  # fmt: skip
     assert code == 0 and out == f"{tmp_path / 'o.zarr'}\n"
 
 
 @needs_exe
 def test_trials_of_the_trained_checkpoint(chain):  # last: the trials ran meanwhile, in the background
-    root, trials = chain
-    out, err = trials.communicate(timeout=300)
+    run, trials = chain
+    root = run.root
+    out, err = trials.communicate()
     assert trials.returncode == 0, err
     assert out == "r/summary.json\n"
     summary = json.loads((root / "r" / "summary.json").read_text())
-    assert summary["policy"] == "ckpt" and summary["complete"] and summary["plan_size"] == 2
+    assert summary["policy"] == run.checkpoint and summary["complete"] and summary["plan_size"] == 2
     task = summary["tasks"]["push_cube"]
     assert task["n_trials"] == 2 and task["n_error"] == 0 and 0 <= task["success_rate"] <= 1
     records = [json.loads(line) for line in (root / "r" / "trials.jsonl").read_text().splitlines()]

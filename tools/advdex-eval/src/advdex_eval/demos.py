@@ -17,7 +17,6 @@ import typer
 from advdex_common.cli import note
 from advdex_common.errors import InputError
 
-EMBODIMENTS = {"human": "mano", "dexh13": "dexh13", "gripper": "gripper"}  # --embodiment -> TaskEnv's name
 OBJECTS = {"seen": "default", "unseen": "unseen_objects"}  # --objects -> variant
 ENVS = {"default": "default", "shifted": "unseen_env"}  # --env -> variant
 LABELS = ("glove", "video")
@@ -60,16 +59,17 @@ def _tasks() -> dict:
 def check_request(embodiment: str, task: str, labels: str, objects: str, env: str, n: int,
                   max_attempts: int | None, control_hz: float) -> tuple[str, str, int]:  # fmt: skip
     """Validate the command line; (TaskEnv embodiment, variant, max attempts)."""
-    from advdex_eval.sim.rates import PHYSICS_HZ
+    from advdex_eval.sim import EMBODIMENTS as SIM_EMBODIMENTS
+    from advdex_eval.sim.rates import check_control_hz
     from advdex_eval.tasks import get_task
 
-    if embodiment not in EMBODIMENTS:
-        raise InputError(f"unknown embodiment {embodiment!r}; expected one of {', '.join(EMBODIMENTS)}")
+    if embodiment not in SIM_EMBODIMENTS:
+        raise InputError(f"unknown embodiment {embodiment!r}; expected one of {', '.join(SIM_EMBODIMENTS)}")
     get_task(task)
     if labels not in LABELS:
         raise InputError(f"unknown --labels {labels!r}; expected one of {', '.join(LABELS)}")
-    if labels == "video" and embodiment != "human":
-        raise InputError(f"--labels video is for the human hand only (poses estimated from video); "
+    if labels == "video" and embodiment != "mano":
+        raise InputError(f"--labels video is for the human hand (mano) only (poses estimated from video); "
                          f"--embodiment {embodiment} records its joint positions exactly")  # fmt: skip
     variant = variant_for(task, objects, env)
     if n < 1:
@@ -77,11 +77,8 @@ def check_request(embodiment: str, task: str, labels: str, objects: str, env: st
     attempts = 3 * n if max_attempts is None else max_attempts
     if attempts < n:
         raise InputError(f"--max-attempts {attempts} is less than -n {n}")
-    ratio = PHYSICS_HZ / control_hz
-    if abs(ratio - round(ratio)) > 1e-9 or ratio < 1:
-        raise InputError(f"--control-hz {control_hz:g}: physics runs at {PHYSICS_HZ:g} Hz, so the control rate must "
-                         "divide it (e.g. 10, 20, 25, 50)")  # fmt: skip
-    return EMBODIMENTS[embodiment], variant, attempts
+    check_control_hz(control_hz)
+    return embodiment, variant, attempts
 
 
 # ------------------------------------------------------------------------------------------------ the command
@@ -91,13 +88,13 @@ ENV_HELP = "default, or shifted: the unseen_env variant (every task has it)"
 
 
 def demos_command(
-    embodiment: Annotated[str, typer.Option(help="human (the MANO hand), dexh13 or gripper")],
+    embodiment: Annotated[str, typer.Option(help="mano (the human hand), dexh13 or gripper")],
     task: Annotated[str, typer.Option(help="the task (advdex_eval.tasks.TASKS, e.g. grasp_single)")],
     n: Annotated[int, typer.Option("-n", help="successful demonstrations to write")],
     out: Annotated[Path, typer.Option(help="directory of the .npz files and demos.json")],
     objects: Annotated[str, typer.Option(help=OBJECTS_HELP)] = "seen",
     env: Annotated[str, typer.Option(help=ENV_HELP)] = "default",
-    labels: Annotated[str, typer.Option(help="glove (exact) or video (degraded; human only)")] = "glove",
+    labels: Annotated[str, typer.Option(help="glove (exact) or video (degraded; mano only)")] = "glove",
     seed: Annotated[int, typer.Option(help="seed of the episodes' initial states (and the label noise)")] = 0,
     policy: Annotated[str, typer.Option(help="scripted, replay:STORE, random or a checkpoint directory")] = "scripted",
     image_size: Annotated[int, typer.Option(min=8, help="camera image side (pixels)")] = 96,
@@ -124,7 +121,7 @@ def demos_command(
 ) -> None:
     """Record simulated demonstrations: one native .npz per successful episode (MANO for the human hand, qpos for
     the robots) that jaas-map reads; stdout gets their paths."""
-    from advdex_common.cli import emit, fail
+    from advdex_common.cli import EXIT_FAILED, EXIT_INTERRUPTED, emit, fail
     from advdex_eval.demo_run import SUMMARY, record_demos, summary_line
 
     outcome = record_demos(embodiment=embodiment, task=task, n=n, out=out, objects=objects, env=env, labels=labels,
@@ -136,7 +133,7 @@ def demos_command(
     note(f"{summary_line(summary)} -> {out}", quiet=quiet)
     if outcome.interrupted:
         note(f"interrupted: {summary['n_success']} demonstrations written to {out}")
-        raise typer.Exit(130)
+        raise typer.Exit(EXIT_INTERRUPTED)
     if as_json:
         print(json.dumps(summary), flush=True)
     if not outcome.complete:
@@ -144,7 +141,7 @@ def demos_command(
         fail(f"only {summary['n_success']} of {n} {task} demonstrations succeeded in {summary['n_episodes']} episodes "
              f"(--max-attempts {summary['max_attempts']}); failures: {'; '.join(reasons)}; the {summary['n_success']} "
              f"files and {SUMMARY} are in {out}")  # fmt: skip
-        raise typer.Exit(1)
+        raise typer.Exit(EXIT_FAILED)
     if not as_json:
         for path in outcome.files:
             emit(str(path))
