@@ -2,12 +2,16 @@
 converted by ``jaas-map`` and played back from their own initial states by ``advdex-eval replay``: the success
 rate any policy that clones the store can at best reach (docs/advdex-eval.md, "Replay"). The robots' stores
 replay their recorded commands (target >= 95% each); the human hand's (glove labels, no commands) replay its next
-observed states, on the simulated human hand and on the DexH13 (the JAAS transfer ceiling).
+observed states, on the simulated human hand and on the DexH13 (the JAAS transfer ceiling), each with the grasp
+margins of ``--margins`` (``auto``: replay's default, the margin for next states and none for commands;
+docs/advdex-eval.md, "Grasp margin").
 
 Every stage is a file under ``--work``, skipped when it exists (a killed run resumes). Prints one JSON line per
-(task, recorded on, replayed on). About 15 minutes for the 9 tasks with N = 10 on this project's 2-core CPU.
+(task, recorded on, replayed on, margin). About 15 minutes for the 9 tasks with N = 10 on this project's 2-core
+CPU. ``--seed`` picks other demonstrations (a margin is chosen on other seeds than the ones it is reported on).
 
-    uv run python bench/bench_replay.py [--tasks all] [-n 10] [--runs robots|human|all] [--work bench/out/replay]
+    uv run python bench/bench_replay.py [--tasks all] [-n 10] [--runs robots|human|all] [--margins auto,0,0.2]
+                                        [--seed 0] [--workers 2] [--work bench/out/replay]
 """
 
 from __future__ import annotations
@@ -30,19 +34,24 @@ def sh(command: str, log: Path) -> None:
         subprocess.run(["bash", "-o", "pipefail", "-c", command], stdout=subprocess.DEVNULL, stderr=err, check=True)
 
 
-def ceiling(work: Path, task: str, recorded: str, source: str, replayed: str, n: int, log: Path) -> dict:
-    store = work / f"{task}-{recorded}.jaas.zarr"
+def ceiling(work: Path, task: str, recorded: str, source: str, replayed: str, margin: str, args, log: Path) -> dict:
+    stem = f"{task}-{recorded}" + (f"-seed{args.seed}" if args.seed else "")
+    store = work / f"{stem}.jaas.zarr"
     if not store.exists():
-        sh(f"advdex-eval demos --embodiment {recorded} --task {task} -n {n} --image-size 16 --workers 2 "
-           f"--out {work / f'demos-{task}-{recorded}'} --overwrite --quiet | jaas-map --from {source} --out {store} "
-           "--overwrite --quiet", log)  # fmt: skip
-    out = work / f"replay-{task}-{recorded}-on-{replayed}"
+        sh(f"advdex-eval demos --embodiment {recorded} --task {task} -n {args.n} --seed {args.seed} --image-size 16 "
+           f"--workers {args.workers} --out {work / f'demos-{stem}'} --overwrite --quiet | jaas-map --from {source} "
+           f"--out {store} --overwrite --quiet", log)  # fmt: skip
+    out = work / (f"replay-{stem}-on-{replayed}" + ("" if margin == "auto" else f"-margin{margin}"))
+    option = "" if margin == "auto" else f" --grasp-margin {margin}"
     if not (out / "summary.json").exists():
-        sh(f"advdex-eval replay {store} --embodiment {replayed} --workers 2 --out {out} --overwrite --quiet", log)
-    summary = json.loads((out / "summary.json").read_text())["overall"]
+        sh(f"advdex-eval replay {store} --embodiment {replayed} --workers {args.workers}{option} --out {out} "
+           "--overwrite --quiet", log)  # fmt: skip
+    summary = json.loads((out / "summary.json").read_text())
+    overall = summary["overall"]
     record = {"bench": "replay_ceiling", "task": task, "recorded_on": recorded, "replayed_on": replayed,
-              "actions": "next states" if source == "mano" else "commands", "n": summary["n_trials"],
-              "success_rate": summary["success_rate"], "ci95": summary["ci95"]}  # fmt: skip
+              "actions": "next states" if source == "mano" else "commands", "seed": args.seed,
+              "grasp_margin": summary["settings"]["grasp_margin"], "n": overall["n_trials"],
+              "success_rate": overall["success_rate"], "ci95": overall["ci95"]}  # fmt: skip
     if source != "mano":
         record["target_met"] = summary["success_rate"] >= TARGET
     return record
@@ -54,6 +63,9 @@ def main() -> None:
     parser.add_argument("--tasks", default="all", help="all, or comma-separated task names")
     parser.add_argument("-n", type=int, default=10, help="demonstrations per task and embodiment")
     parser.add_argument("--runs", choices=("robots", "human", "all"), default="all", help="which embodiments")
+    parser.add_argument("--margins", default="auto", help="grasp margins (comma-separated rad, or auto)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the demonstrations")
+    parser.add_argument("--workers", type=int, default=2, help="worker processes of demos and replay")
     args = parser.parse_args()
     args.work.mkdir(parents=True, exist_ok=True)
     os.environ.setdefault("MUJOCO_GL", "egl")
@@ -61,8 +73,9 @@ def main() -> None:
         for recorded, source, replayed in RUNS:
             if args.runs != "all" and (recorded == "human") != (args.runs == "human"):
                 continue
-            print(json.dumps(ceiling(args.work, task, recorded, source, replayed, args.n, args.work / "log.txt")),
-                  flush=True)  # fmt: skip
+            for margin in args.margins.split(","):
+                record = ceiling(args.work, task, recorded, source, replayed, margin, args, args.work / "log.txt")
+                print(json.dumps(record), flush=True)
 
 
 if __name__ == "__main__":

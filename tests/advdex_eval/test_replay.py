@@ -14,6 +14,7 @@ def test_a_demo_s_commands_replay_to_success(tmp_path):
                  check=True)  # fmt: skip
     summary = json.loads(result.stdout)
     assert summary["overall"]["n_trials"] == 1 and summary["overall"]["n_success"] == 1
+    assert summary["settings"]["grasp_margin"] == 0.0  # recorded commands: no margin by default
 
 
 def test_a_store_without_simulated_origins_is_refused(tmp_path):

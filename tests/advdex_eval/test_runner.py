@@ -81,7 +81,7 @@ class FakeEnv:
     """A point at the origin that must come within 2 cm of a goal drawn from the trial's seed, in 1 s."""
 
     def __init__(self, task, embodiment="dexh13", variant="default", image_size=96, control_hz=10, physics_hz=500,
-                 render=True):  # fmt: skip
+                 render=True, grasp_margin=0.0):  # fmt: skip
         self.task, self.size, self.dt, self.render = task, image_size, 1.0 / control_hz, render
         self.embodiment, self.time_limit_s = FakeEmbodiment(), 1.0
 

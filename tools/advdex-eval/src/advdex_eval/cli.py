@@ -19,6 +19,8 @@ from advdex_eval.replay import replay_command
 
 EMBODIMENTS = ("dexh13", "mano", "gripper")
 PHYSICS_HZ = 500.0
+GRASP_MARGIN_HELP = ("JAAS rad a finger touching an object closes past the policy's command (for a policy cloned "
+                     "from observed states, as human data are; replay's default for them)")  # fmt: skip
 
 app = typer.Typer(
     add_completion=False,
@@ -71,6 +73,7 @@ def trials(
     shard: Annotated[str | None, typer.Option(help="I/N: run every N-th trial starting at I (0-based)")] = None,
     control_hz: Annotated[float, typer.Option(min=0.1, help="control rate (physics runs at 500 Hz)")] = 10.0,
     replan: Annotated[int, typer.Option(min=1, help="chunk steps executed before the policy replans")] = 8,
+    grasp_margin: Annotated[float, typer.Option(min=0, metavar="RAD", help=GRASP_MARGIN_HELP)] = 0.0,
     image_size: Annotated[int, typer.Option(min=8, help="camera image side the policy sees (pixels)")] = 96,
     video: Annotated[int, typer.Option(min=0, help="write the first N trials of each task as MP4 (GIF)")] = 0,
     video_size: Annotated[int, typer.Option(min=16, help="video frame side (pixels)")] = 256,
@@ -111,13 +114,14 @@ def trials(
     if markdown is not None:
         check_new(markdown, overwrite)
     settings = {"control_hz": control_hz, "physics_hz": PHYSICS_HZ, "replan": replan, "image_size": image_size,
-                "time_limit_s": time_limit}  # fmt: skip
+                "time_limit_s": time_limit, "grasp_margin": grasp_margin}  # fmt: skip
     run = {"policy": spec.label, "seed": seed, "embodiment": embodiment, "variant": variant,
            "trials_per_task": len(plan) // len(names), "settings": settings}  # fmt: skip
     context = PolicyContext(embodiment, tuple(names), control_hz, seed)
     config = WorkerConfig(spec, context, embodiment=embodiment, variant=variant, image_size=image_size,
                           control_hz=control_hz, physics_hz=PHYSICS_HZ, replan=replan, time_limit_s=time_limit,
-                          video=video, video_size=video_size, threads=worker_threads(workers))  # fmt: skip
+                          grasp_margin=grasp_margin, video=video, video_size=video_size,
+                          threads=worker_threads(workers))  # fmt: skip
     note(f"{len(mine)} trials ({len(names)} tasks{f', shard {shard}' if shard else ''}) of {spec.label} on "
          f"{embodiment}, {workers} worker(s) -> {out}", quiet=quiet)  # fmt: skip
     outcome = evaluate(mine, run, names, config, out, workers=workers, timeout_s=trial_timeout, plan_size=len(plan),

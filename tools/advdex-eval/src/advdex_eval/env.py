@@ -20,6 +20,7 @@ import numpy as np
 from advdex_common.embodiments import get_embodiment
 from advdex_common.errors import InputError
 from advdex_eval.sim import EMBODIMENTS, HandModel
+from advdex_eval.sim.grasp_margin import GraspMargin
 from advdex_eval.sim.render import OffscreenRenderer
 from advdex_eval.tasks import TrialSpec, get_task, protocol
 from advdex_eval.tasks.base import HAND_PREFIX, LOOKS, camera_pose, pose
@@ -63,7 +64,11 @@ class TaskEnv:
 
     ``camera_jitter=(position_sd_m, angle_sd_deg)`` moves camera "main" at every reset by a draw from the spec's
     seed (its own stream: the scene is the same as without): dx, dy, dz ~ N(0, position_sd), dyaw, dpitch ~ N(0,
-    angle_sd), each clipped to 2 sd, on top of the variant's shift (simulated demonstrations "from video")."""
+    angle_sd), each clipped to 2 sd, on top of the variant's shift (simulated demonstrations "from video").
+
+    ``grasp_margin`` (JAAS radians, 0: none) closes the flexion targets of a finger that touches an object past
+    the command by that much (``sim.grasp_margin``; for commands that are observed states); ``command`` stays
+    the command given."""
 
     def __init__(
         self,
@@ -76,6 +81,7 @@ class TaskEnv:
         render: bool = True,
         shadows: bool = False,
         camera_jitter: tuple[float, float] | None = None,
+        grasp_margin: float = 0.0,
     ):
         self.task = get_task(task)
         self.task.check_variant(variant)
@@ -93,6 +99,9 @@ class TaskEnv:
         if camera_jitter is not None and (len(camera_jitter) != 2 or min(camera_jitter) < 0):
             raise InputError(f"camera_jitter must be (position_sd_m, angle_sd_deg) >= 0, got {camera_jitter}")
         self.camera_jitter = camera_jitter
+        if not (np.isfinite(grasp_margin) and grasp_margin >= 0):
+            raise InputError(f"the grasp margin must be a finite number >= 0 (radians), got {grasp_margin!r}")
+        self.grasp_margin = float(grasp_margin)
         self.time_limit_s = self.task.time_limit_s
         self._xml: str | None = None
         self._renderer: OffscreenRenderer | None = None
@@ -110,6 +119,7 @@ class TaskEnv:
             self.model = scene.compile()
             self.model.opt.timestep = self.timestep
             self.hand = HandModel(self.model, self.embodiment_name, "right", HAND_PREFIX)
+            self.margin = GraspMargin(self.model, self.hand, self.grasp_margin) if self.grasp_margin else None
             self._xml = xml
         if self.rendering and self._renderer is None:
             self._renderer = OffscreenRenderer(self.model, self.image_size, self.shadows)
@@ -134,11 +144,12 @@ class TaskEnv:
     def step(self, native, label=None) -> Observation:
         """One control step: drive the hand to ``native`` over the physics steps (the command limited to what the
         arm and the fingers can do, its targets ramped from the last command: HandModel.drive; ``clipping`` is
-        the step's Clipping), update the task's monitor; the observation. ``label``: the command to record
-        instead of ``native`` when the execution is perturbed on purpose (runner.perturb)."""
+        the step's Clipping; with a grasp margin, a touching finger's targets closed past it), update the task's
+        monitor; the observation. ``label``: the command to record instead of ``native`` when the execution is
+        perturbed on purpose (runner.perturb)."""
         # what the hand was told, or what its supervisor meant (demos record it as the action)
         self.command = np.array(native if label is None else label, np.float64)
-        self.clipping = self.hand.drive(self.model, self.data, native, self.substeps)
+        self.clipping = self.hand.drive(self.model, self.data, native, self.substeps, self.margin)
         self.task.update(self.model, self.data, self.info)
         return self.observation()
 

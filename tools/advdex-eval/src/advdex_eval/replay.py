@@ -13,6 +13,11 @@ from advdex_common.errors import InputError
 
 SIM_EMBODIMENT = {"dexh13": "dexh13", "gripper": "gripper", "mano": "mano"}  # store embodiment -> TaskEnv's
 IMAGE_SIZE = 16  # the replay policy needs no image, so the workers never render; the env still takes a size
+# JAAS rad: the grasp margin (sim.grasp_margin) of a store whose actions are next states, none for recorded commands;
+# chosen on other demonstrations than those of the measured table (docs/advdex-eval.md, "Grasp margin")
+OBSERVED_STATES_MARGIN = 0.2
+MARGIN_HELP = (f"JAAS rad a finger touching an object closes past the actions [{OBSERVED_STATES_MARGIN:g} where they "
+               "are next states, 0 where they are recorded commands]")  # fmt: skip
 
 
 def replay_plan(store, first: int | None):
@@ -41,6 +46,7 @@ def replay_command(
     workers: Annotated[int, typer.Option(min=1, help="worker processes")] = 1,
     control_hz: Annotated[float | None, typer.Option(min=0.1, help="control rate [the store's fps]")] = None,
     replan: Annotated[int, typer.Option(min=1, help="chunk steps executed before the next chunk")] = 8,
+    grasp_margin: Annotated[float | None, typer.Option(min=0, metavar="RAD", help=MARGIN_HELP)] = None,
     out: Annotated[Path | None, typer.Option(help="results directory [eval/replay-<store>-<embodiment>]")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="print the summary JSON instead of its path")] = False,
     trial_timeout: Annotated[float, typer.Option(min=1, help="seconds before a trial's worker counts as hung")] = 600,
@@ -66,17 +72,21 @@ def replay_command(
     plan, variant = replay_plan(store, episodes)
     tasks = list(dict.fromkeys(t.spec.task for t in plan))
     control_hz = control_hz or float(store.fps)
+    if grasp_margin is None:
+        grasp_margin = 0.0 if store.has_actions else OBSERVED_STATES_MARGIN
     spec = resolve_policy(f"replay:{store.url}")
     out = out or Path("eval") / f"replay-{Path(store.url.rstrip('/')).name}-{embodiment}"
     settings = {"control_hz": control_hz, "physics_hz": PHYSICS_HZ, "replan": replan, "image_size": IMAGE_SIZE,
-                "time_limit_s": None}  # fmt: skip
+                "time_limit_s": None, "grasp_margin": grasp_margin}  # fmt: skip
     run = {"policy": spec.label, "seed": None, "embodiment": embodiment, "variant": variant,
            "trials_per_task": None, "settings": settings}  # fmt: skip
     context = PolicyContext(embodiment, tuple(tasks), control_hz, 0)
     config = WorkerConfig(spec, context, embodiment=embodiment, variant=variant, image_size=IMAGE_SIZE,
-                          control_hz=control_hz, physics_hz=PHYSICS_HZ, replan=replan,
+                          control_hz=control_hz, physics_hz=PHYSICS_HZ, replan=replan, grasp_margin=grasp_margin,
                           threads=worker_threads(workers))  # fmt: skip
-    note(f"replaying {len(plan)} episodes of {store.url} on {embodiment}, {workers} worker(s) -> {out}", quiet=quiet)
+    actions = "recorded commands" if store.has_actions else "next states"
+    note(f"replaying {len(plan)} episodes of {store.url} ({actions}) on {embodiment}, grasp margin "
+         f"{grasp_margin:g} rad, {workers} worker(s) -> {out}", quiet=quiet)  # fmt: skip
     outcome = evaluate(plan, run, tasks, config, out, workers=workers, timeout_s=trial_timeout, plan_size=len(plan),
                        overwrite=overwrite, quiet=quiet)  # fmt: skip
     if outcome.interrupted:

@@ -53,6 +53,7 @@ class WorkerConfig:
     env_target: str = "advdex_eval.env:TaskEnv"
     threads: int = 1  # torch threads per worker
     perturb: Perturbation = Perturbation()  # perturbed execution (demos' --perturb; scale 0: none; runner.perturb)
+    grasp_margin: float = 0.0  # JAAS rad a touching finger closes past its command (TaskEnv; 0: none)
     # "module:callable" built once per worker as callable(config): an object with begin(trial), __call__(env)
     # (after the reset and every control step), finish(record) -> fields added to the record, close();
     # advdex_eval.demos records demonstrations with it. ``watch_argument`` is its settings (picklable).
@@ -74,7 +75,8 @@ class _Envs:
             self.close()
             c = self.config
             self.env = self.factory(task, embodiment=c.embodiment, variant=c.variant, image_size=c.image_size,
-                                    control_hz=c.control_hz, physics_hz=c.physics_hz, render=self.render)  # fmt: skip
+                                    control_hz=c.control_hz, physics_hz=c.physics_hz, render=self.render,
+                                    grasp_margin=c.grasp_margin)  # fmt: skip
             self.task = task
         return self.env
 

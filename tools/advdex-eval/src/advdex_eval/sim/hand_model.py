@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable
 
 import mujoco
 import numpy as np
@@ -110,14 +111,19 @@ class HandModel:
         once and not limited (``drive`` is the low-level controller)."""
         self._set_target(data, self._targets_of(native))
 
-    def drive(self, model: mujoco.MjModel, data: mujoco.MjData, native, steps: int) -> Clipping:
+    def drive(self, model: mujoco.MjModel, data: mujoco.MjData, native, steps: int,
+              margin: Callable[[mujoco.MjData, np.ndarray], np.ndarray] | None = None) -> Clipping:  # fmt: skip
         """Run ``steps`` physics steps driving the hand to ``native`` as a robot's low-level controller does (one
         control step of TaskEnv): the command is limited to what the arm and the finger actuators can do in the
         step (``self.limits``), then the targets ramp from the last command to the limited one in COMMAND_UPDATES
-        even updates and end on it. Returns the step's Clipping (the command's excess over each limit)."""
+        even updates and end on it. Returns the step's Clipping (the command's excess over each limit).
+        ``margin(data, controls)``: the controls to execute for the commanded ones (``sim.grasp_margin``)."""
         start = self.targets(data)
         velocity = data.qvel[self.free_dof : self.free_dof + 6]
-        end, clipping = self.limits.limit(start, self._targets_of(native), velocity, steps * model.opt.timestep)
+        wanted = self._targets_of(native)
+        if margin is not None:
+            wanted = (*wanted[:2], margin(data, wanted[2]))
+        end, clipping = self.limits.limit(start, wanted, velocity, steps * model.opt.timestep)
         counts, fractions = _update_schedule(steps)
         for count, *targets in zip(counts, *self.ramp(start, end, fractions), strict=True):
             self._set_target(data, targets)
