@@ -53,7 +53,7 @@ def ceiling(work: Path, task: str, recorded: str, source: str, replayed: str, ma
               "grasp_margin": summary["settings"]["grasp_margin"], "n": overall["n_trials"],
               "success_rate": overall["success_rate"], "ci95": overall["ci95"]}  # fmt: skip
     if source != "mano":
-        record["target_met"] = summary["success_rate"] >= TARGET
+        record["target_met"] = overall["success_rate"] >= TARGET
     return record
 
 
