@@ -34,7 +34,8 @@ class EnvCache:
             self.close()
             c = self.config
             self.env = self.factory(task, embodiment=c.embodiment, variant=c.variant, image_size=c.image_size,
-                                    control_hz=c.control_hz, physics_hz=c.physics_hz, render=self.render)  # fmt: skip
+                                    control_hz=c.control_hz, physics_hz=c.physics_hz, render=self.render,
+                                    grasp_margin=c.grasp_margin)  # fmt: skip
             self.task = task
         return self.env
 
