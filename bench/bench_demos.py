@@ -105,9 +105,17 @@ def main() -> None:
     context = PolicyContext(EMBODIMENT, (TASK,), 10.0, 0)
     with tempfile.TemporaryDirectory(prefix="bench_demos-") as staging:
         settings = RecordSettings(staging, "glove", DOMAINS[EMBODIMENT], keep_failures=not scripted)
-        config = WorkerConfig(resolve_policy(policy), context, embodiment=EMBODIMENT, image_size=SIZE,
-                              control_hz=10.0, physics_hz=PHYSICS_HZ, time_limit_s=args.time_limit,
-                              watch="advdex_eval.demo_recorder:Recorder", watch_argument=settings)  # fmt: skip
+        config = WorkerConfig(
+            resolve_policy(policy),
+            context,
+            embodiment=EMBODIMENT,
+            image_size=SIZE,
+            control_hz=10.0,
+            physics_hz=PHYSICS_HZ,
+            time_limit_s=args.time_limit,
+            watch="advdex_eval.demo_recorder:Recorder",
+            watch_argument=settings,
+        )
         start = time.perf_counter()
         agent = build_policy(config.policy, context)
         built = time.perf_counter()

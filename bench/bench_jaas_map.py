@@ -55,13 +55,28 @@ def main() -> None:
         per_file = FRAMES // FILES
         for k in range(FILES):
             part = native[k * per_file : (k + 1) * per_file, :51]
-            np.savez(Path(tmp, f"ep{k:03d}.npz"), transl=part[:, :3], global_orient=part[:, 3:6],
-                     hand_pose=part[:, 6:51], fps=np.array(30.0))  # fmt: skip
+            np.savez(
+                Path(tmp, f"ep{k:03d}.npz"),
+                transl=part[:, :3],
+                global_orient=part[:, 3:6],
+                hand_pose=part[:, 6:51],
+                fps=np.array(30.0),
+            )
         options = ConvertOptions(source="mano", overwrite=True, quiet=True)
         runs, cold = timed(lambda: convert([tmp], str(Path(tmp, "out.jaas.zarr")), options))
-        print(json.dumps({"bench": "mano_npz_to_store", "frames": FRAMES, "files": FILES,
-                          "median_s": statistics.median(runs), "frames_per_s": FRAMES / statistics.median(runs),
-                          "first_run_s": cold, "target": 200_000}))  # fmt: skip
+        print(
+            json.dumps(
+                {
+                    "bench": "mano_npz_to_store",
+                    "frames": FRAMES,
+                    "files": FILES,
+                    "median_s": statistics.median(runs),
+                    "frames_per_s": FRAMES / statistics.median(runs),
+                    "first_run_s": cold,
+                    "target": 200_000,
+                }
+            )
+        )
 
 
 if __name__ == "__main__":

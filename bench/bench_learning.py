@@ -44,8 +44,9 @@ RATIOS = FIGURES[:2]
 def sh(command: str, log: Path) -> str:
     """Run a command line as a user types it; its stdout (stderr goes to ``log``)."""
     with open(log, "a") as err:
-        return subprocess.run(["bash", "-o", "pipefail", "-c", command], stdout=subprocess.PIPE, stderr=err,
-                              text=True, check=True).stdout  # fmt: skip
+        return subprocess.run(
+            ["bash", "-o", "pipefail", "-c", command], stdout=subprocess.PIPE, stderr=err, text=True, check=True
+        ).stdout
 
 
 def stage(target: Path, command: str, log: Path) -> Path:
@@ -58,9 +59,13 @@ def stage(target: Path, command: str, log: Path) -> Path:
 def demos(work: Path, task: str, n: int, seed: int, log: Path) -> Path:
     store = work / f"{task}-seed{seed}-{n}.jaas.zarr"
     folder = work / f"demos-{task}-seed{seed}-{n}"
-    return stage(store, f"advdex-eval demos --embodiment dexh13 --task {task} -n {n} --seed {seed} --image-size 48 "
-                        f"--workers 2 --out {folder} --overwrite --quiet | jaas-map --from dexh13 --out {store} "
-                        "--overwrite --quiet", log)  # fmt: skip
+    return stage(
+        store,
+        f"advdex-eval demos --embodiment dexh13 --task {task} -n {n} --seed {seed} --image-size 48 "
+        f"--workers 2 --out {folder} --overwrite --quiet | jaas-map --from dexh13 --out {store} "
+        "--overwrite --quiet",
+        log,
+    )
 
 
 def merged(work: Path, stores: list[Path], name: str, log: Path) -> Path:
@@ -76,17 +81,26 @@ def summary(results: Path) -> dict:
 
 def open_loop(work: Path, checkpoint: Path, store: Path, name: str, log: Path) -> dict:
     """hand-metrics' figures of the checkpoint's chunks at every 5th frame of ``store`` and of holding still."""
-    predictions = stage(work / f"{name}.pred.zarr", f"advdex-eval predict --ckpt {checkpoint} {store} --every 5 "
-                                                    f"--out {work / f'{name}.pred.zarr'} --quiet", log)  # fmt: skip
+    predictions = stage(
+        work / f"{name}.pred.zarr",
+        f"advdex-eval predict --ckpt {checkpoint} {store} --every 5 --out {work / f'{name}.pred.zarr'} --quiet",
+        log,
+    )
     report = json.loads(sh(f"hand-metrics {predictions} --json --bootstrap 0 --overwrite --quiet", log))
-    return {key: {"model": report[key], "hold_still": report["baseline"][key],
-                  "ratio": report["ratio_to_baseline"][key]} for key in FIGURES}  # fmt: skip
+    return {
+        key: {"model": report[key], "hold_still": report["baseline"][key], "ratio": report["ratio_to_baseline"][key]}
+        for key in FIGURES
+    }
 
 
 def closed_loop(work: Path, policy: str, tasks: list[str], name: str, log: Path) -> dict:
     out = work / f"trials-{name}"
-    stage(out / "summary.json", f"advdex-eval trials --policy {policy} --tasks {','.join(tasks)} --embodiment dexh13 "
-                                f"--image-size 48 --workers 2 --out {out} --overwrite --quiet", log)  # fmt: skip
+    stage(
+        out / "summary.json",
+        f"advdex-eval trials --policy {policy} --tasks {','.join(tasks)} --embodiment dexh13 "
+        f"--image-size 48 --workers 2 --out {out} --overwrite --quiet",
+        log,
+    )
     return {task: s["success_rate"] for task, s in summary(out)["tasks"].items()}
 
 
@@ -99,16 +113,25 @@ def run_variant(work: Path, variant: str, tasks: list[str], steps: int, log: Pat
     extra = " ".join(VARIANTS["default" if variant == "multitask" else variant])
     start = time.time()
     trained = (checkpoint / "MANIFEST.json").exists()
-    stage(checkpoint / "MANIFEST.json", f"advdex-train {train} --steps {steps} --batch 32 --set policy.image_size=48 "
-                                        f"{extra} --out {checkpoint} --overwrite --quiet", log)  # fmt: skip
-    record = {"bench": "learning", "variant": variant, "tasks": tasks, "steps": steps,
-              "train_wall_s": None if trained else round(time.time() - start, 1),
-              "replay_ceiling": summary(replay)["overall"]["success_rate"],
-              "open_loop_train": open_loop(work, checkpoint, train, f"{variant}-train", log),
-              "open_loop_held": open_loop(work, checkpoint, held, f"{variant}-held", log),
-              "success": closed_loop(work, str(checkpoint), tasks, variant, log),
-              "scripted_success": closed_loop(work, "scripted", tasks, "scripted", log),
-              "hold_still_success": closed_loop(work, "hold", tasks, "hold", log)}  # fmt: skip
+    stage(
+        checkpoint / "MANIFEST.json",
+        f"advdex-train {train} --steps {steps} --batch 32 --set policy.image_size=48 "
+        f"{extra} --out {checkpoint} --overwrite --quiet",
+        log,
+    )
+    record = {
+        "bench": "learning",
+        "variant": variant,
+        "tasks": tasks,
+        "steps": steps,
+        "train_wall_s": None if trained else round(time.time() - start, 1),
+        "replay_ceiling": summary(replay)["overall"]["success_rate"],
+        "open_loop_train": open_loop(work, checkpoint, train, f"{variant}-train", log),
+        "open_loop_held": open_loop(work, checkpoint, held, f"{variant}-held", log),
+        "success": closed_loop(work, str(checkpoint), tasks, variant, log),
+        "scripted_success": closed_loop(work, "scripted", tasks, "scripted", log),
+        "hold_still_success": closed_loop(work, "hold", tasks, "hold", log),
+    }
     record["targets"] = checks(record, multitask=len(tasks) > 1)
     return record
 

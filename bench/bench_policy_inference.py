@@ -81,10 +81,19 @@ def main() -> None:
             chunk = median_ms(lambda: model.sample(*args))
             backbone = median_ms(lambda: model.encode(b["image"], b["instruction"]))
             denoise = median_ms(lambda: model.denoise(z, state, mask, generator))
-        record = {"bench": "policy_inference_chunk", "threads": threads, "median_ms": round(chunk, 2),
-                  "backbone_ms": round(backbone, 2), "denoise_ms": round(denoise, 2), "ddim_steps": config.sample_steps,
-                  "target_ms": TARGET_MS, "meets_target": chunk <= TARGET_MS, "calls": CALLS,
-                  "matmul_2048_gflops": round(gflops, 1), "load_avg_1min": os.getloadavg()[0]}  # fmt: skip
+        record = {
+            "bench": "policy_inference_chunk",
+            "threads": threads,
+            "median_ms": round(chunk, 2),
+            "backbone_ms": round(backbone, 2),
+            "denoise_ms": round(denoise, 2),
+            "ddim_steps": config.sample_steps,
+            "target_ms": TARGET_MS,
+            "meets_target": chunk <= TARGET_MS,
+            "calls": CALLS,
+            "matmul_2048_gflops": round(gflops, 1),
+            "load_avg_1min": os.getloadavg()[0],
+        }
         print(json.dumps(record), flush=True)
 
     torch.set_num_threads(default_threads)
@@ -99,12 +108,20 @@ def main() -> None:
     step_ms = median_ms(step, calls=3, warmup=1)
     gflops = matmul_gflops(2048)
     achieved = flops / step_ms * 1e-6
-    record = {"bench": "policy_training_model_pass", "threads": default_threads, "batch": 64,
-              "image_size": config.image_size, "step_ms": round(step_ms, 1), "gflop_per_step": round(flops / 1e9, 1),
-              "achieved_gflops": round(achieved, 1), "matmul_2048_gflops": round(gflops, 1),
-              "mfu": round(achieved / gflops, 3), "target_mfu": TARGET_MFU,
-              "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss // 1024,
-              "load_avg_1min": os.getloadavg()[0]}  # fmt: skip
+    record = {
+        "bench": "policy_training_model_pass",
+        "threads": default_threads,
+        "batch": 64,
+        "image_size": config.image_size,
+        "step_ms": round(step_ms, 1),
+        "gflop_per_step": round(flops / 1e9, 1),
+        "achieved_gflops": round(achieved, 1),
+        "matmul_2048_gflops": round(gflops, 1),
+        "mfu": round(achieved / gflops, 3),
+        "target_mfu": TARGET_MFU,
+        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss // 1024,
+        "load_avg_1min": os.getloadavg()[0],
+    }
     print(json.dumps(record), flush=True)
 
 

@@ -44,9 +44,17 @@ def make_store(url: str) -> str:
         jaas[:, :54] = 0.3 * np.sin(2 * np.pi * (t * rng.uniform(0.5, 1.5, 54) + rng.uniform(0, 1, 54)))
         mask = np.zeros((FRAMES, 108), bool)
         mask[:, :54] = True
-        episodes.append(Episode(jaas=jaas, jaas_mask=mask, native=np.zeros((FRAMES, 51), np.float32),
-                                domain="human_glove", task="toy", instruction=f"task number {e}",
-                                image=render_like_episode(FRAMES, seed=e)))  # fmt: skip
+        episodes.append(
+            Episode(
+                jaas=jaas,
+                jaas_mask=mask,
+                native=np.zeros((FRAMES, 51), np.float32),
+                domain="human_glove",
+                task="toy",
+                instruction=f"task number {e}",
+                image=render_like_episode(FRAMES, seed=e),
+            )
+        )
     return write_store(url, episodes, embodiment="mano", fps=30.0)
 
 
@@ -60,14 +68,29 @@ def main() -> None:
         for batch, every, threads in RUNS:
             passes, start = [], time.perf_counter()
             for _ in range(REPEATS):
-                summary = predict_store(ckpt, store, str(Path(tmp) / "p.zarr"), every=every, batch_size=batch,
-                                        device="cpu", threads=threads, overwrite=True)  # fmt: skip
+                summary = predict_store(
+                    ckpt,
+                    store,
+                    str(Path(tmp) / "p.zarr"),
+                    every=every,
+                    batch_size=batch,
+                    device="cpu",
+                    threads=threads,
+                    overwrite=True,
+                )
                 passes.append(summary["samples_per_s"])
             best = max(passes)
-            record = {"bench": "predict", "batch_size": batch, "torch_threads": summary["threads"],
-                      "samples": summary["n_samples"], "samples_per_s": best, "ms_per_sample": round(1e3 / best, 2),
-                      "passes_samples_per_s": passes, "wall_s": round(time.perf_counter() - start, 2),
-                      "load_avg_1min": round(os.getloadavg()[0], 2)}  # fmt: skip
+            record = {
+                "bench": "predict",
+                "batch_size": batch,
+                "torch_threads": summary["threads"],
+                "samples": summary["n_samples"],
+                "samples_per_s": best,
+                "ms_per_sample": round(1e3 / best, 2),
+                "passes_samples_per_s": passes,
+                "wall_s": round(time.perf_counter() - start, 2),
+                "load_avg_1min": round(os.getloadavg()[0], 2),
+            }
             print(json.dumps(record), flush=True)
 
 

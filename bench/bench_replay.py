@@ -22,10 +22,23 @@ import os
 import subprocess
 from pathlib import Path
 
-TASKS = ("grasp_single", "grasp_multi", "pour_water", "push_cube", "stack_bottle", "box_doll", "press_button",
-         "move_bottle", "tool_use")  # fmt: skip
-RUNS = (("dexh13", "dexh13", "dexh13"), ("gripper", "gripper", "gripper"), ("mano", "mano", "mano"),
-        ("mano", "mano", "dexh13"))  # (demos --embodiment, jaas-map --from, replay --embodiment)  # fmt: skip
+TASKS = (
+    "grasp_single",
+    "grasp_multi",
+    "pour_water",
+    "push_cube",
+    "stack_bottle",
+    "box_doll",
+    "press_button",
+    "move_bottle",
+    "tool_use",
+)
+RUNS = (
+    ("dexh13", "dexh13", "dexh13"),
+    ("gripper", "gripper", "gripper"),
+    ("mano", "mano", "mano"),
+    ("mano", "mano", "dexh13"),
+)  # (demos --embodiment, jaas-map --from, replay --embodiment)
 TARGET = 0.95  # the robots' stores, which replay commands
 
 
@@ -38,20 +51,34 @@ def ceiling(work: Path, task: str, recorded: str, source: str, replayed: str, ma
     stem = f"{task}-{recorded}" + (f"-seed{args.seed}" if args.seed else "")
     store = work / f"{stem}.jaas.zarr"
     if not store.exists():
-        sh(f"advdex-eval demos --embodiment {recorded} --task {task} -n {args.n} --seed {args.seed} --image-size 16 "
-           f"--workers {args.workers} --out {work / f'demos-{stem}'} --overwrite --quiet | jaas-map --from {source} "
-           f"--out {store} --overwrite --quiet", log)  # fmt: skip
+        sh(
+            f"advdex-eval demos --embodiment {recorded} --task {task} -n {args.n} --seed {args.seed} --image-size 16 "
+            f"--workers {args.workers} --out {work / f'demos-{stem}'} --overwrite --quiet | jaas-map --from {source} "
+            f"--out {store} --overwrite --quiet",
+            log,
+        )
     out = work / (f"replay-{stem}-on-{replayed}" + ("" if margin == "auto" else f"-margin{margin}"))
     option = "" if margin == "auto" else f" --grasp-margin {margin}"
     if not (out / "summary.json").exists():
-        sh(f"advdex-eval replay {store} --embodiment {replayed} --workers {args.workers}{option} --out {out} "
-           "--overwrite --quiet", log)  # fmt: skip
+        sh(
+            f"advdex-eval replay {store} --embodiment {replayed} --workers {args.workers}{option} --out {out} "
+            "--overwrite --quiet",
+            log,
+        )
     summary = json.loads((out / "summary.json").read_text())
     overall = summary["overall"]
-    record = {"bench": "replay_ceiling", "task": task, "recorded_on": recorded, "replayed_on": replayed,
-              "actions": "next states" if source == "mano" else "commands", "seed": args.seed,
-              "grasp_margin": summary["settings"]["grasp_margin"], "n": overall["n_trials"],
-              "success_rate": overall["success_rate"], "ci95": overall["ci95"]}  # fmt: skip
+    record = {
+        "bench": "replay_ceiling",
+        "task": task,
+        "recorded_on": recorded,
+        "replayed_on": replayed,
+        "actions": "next states" if source == "mano" else "commands",
+        "seed": args.seed,
+        "grasp_margin": summary["settings"]["grasp_margin"],
+        "n": overall["n_trials"],
+        "success_rate": overall["success_rate"],
+        "ci95": overall["ci95"],
+    }
     if source != "mano":
         record["target_met"] = overall["success_rate"] >= TARGET
     return record

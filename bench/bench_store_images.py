@@ -62,9 +62,12 @@ def via_writer(root: Path, episodes: list[Episode]) -> None:
 
 def via_zarr(root: Path, images: np.ndarray) -> None:
     array = zarr.create_array(
-        zarr.storage.LocalStore(root / "raw.zarr"), shape=images.shape, dtype=np.uint8,
-        chunks=(IMAGE_CHUNK_FRAMES, *images.shape[1:]), compressors=IMAGE_CODEC,
-    )  # fmt: skip
+        zarr.storage.LocalStore(root / "raw.zarr"),
+        shape=images.shape,
+        dtype=np.uint8,
+        chunks=(IMAGE_CHUNK_FRAMES, *images.shape[1:]),
+        compressors=IMAGE_CODEC,
+    )
     array[:] = images
 
 
@@ -75,18 +78,29 @@ def bench_images(n: int, noise: float) -> dict:
     pairs = [(time_it(via_zarr, stacked), time_it(via_writer, episodes)) for _ in range(REPEATS)]  # interleaved
     raw_s, writer_s = (statistics.median(p[i] for p in pairs) for i in (0, 1))
     return {
-        "bench": "image_write", "frames": n, "image": list(stacked.shape[1:]), "noise": noise,
-        "codec": IMAGE_CODEC.to_dict(), "chunk_frames": IMAGE_CHUNK_FRAMES,
-        "writer_fps": round(n / writer_s), "raw_zarr_fps": round(n / raw_s),
+        "bench": "image_write",
+        "frames": n,
+        "image": list(stacked.shape[1:]),
+        "noise": noise,
+        "codec": IMAGE_CODEC.to_dict(),
+        "chunk_frames": IMAGE_CHUNK_FRAMES,
+        "writer_fps": round(n / writer_s),
+        "raw_zarr_fps": round(n / raw_s),
         "ratio": round(statistics.median(raw / writer for raw, writer in pairs), 3),
-    }  # fmt: skip
+    }
 
 
 def bench_lowdim(n: int, episode_len: int = 200) -> dict:
     episodes = episodes_for(None, [episode_len] * (n // episode_len), native_dim=102)
     seconds = statistics.median(time_it(via_writer, episodes) for _ in range(REPEATS))
-    return {"bench": "lowdim_write", "frames": n, "episode_len": episode_len, "native_dim": 102,
-            "seconds": round(seconds, 2), "fps": round(n / seconds)}  # fmt: skip
+    return {
+        "bench": "lowdim_write",
+        "frames": n,
+        "episode_len": episode_len,
+        "native_dim": 102,
+        "seconds": round(seconds, 2),
+        "fps": round(n / seconds),
+    }
 
 
 def main() -> None:

@@ -52,9 +52,17 @@ def synthetic_store(path: str) -> str:
         image = np.stack([0.5 + 0.2 * yy, 0.4 + 0.1 * xx, 0.3 + 0 * xx], -1)[None] * np.ones((FRAMES, 1, 1, 1))
         image[blob] = (0.9, 0.6, 0.5)
         domain = ("human_glove", "gripper")[e % 2]
-        episodes.append(Episode(jaas=jaas.astype(np.float32), jaas_mask=np.ones((FRAMES, JAAS_DIM), bool),
-                                native=np.zeros((FRAMES, 7), np.float32), domain=domain, task="bench",
-                                instruction=f"bench {domain}", image=(image * 255).astype(np.uint8)))  # fmt: skip
+        episodes.append(
+            Episode(
+                jaas=jaas.astype(np.float32),
+                jaas_mask=np.ones((FRAMES, JAAS_DIM), bool),
+                native=np.zeros((FRAMES, 7), np.float32),
+                domain=domain,
+                task="bench",
+                instruction=f"bench {domain}",
+                image=(image * 255).astype(np.uint8),
+            )
+        )
     return write_store(path, episodes, embodiment="mano", fps=10.0)
 
 
@@ -131,29 +139,70 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         url = synthetic_store(f"{tmp}/bench.zarr")
         cfg = TrainConfig()
-        run = loop.Run(recipe=get_recipe("ours"), train=cfg, policy={}, mixture=[MixtureEntry(url)],
-                       out=Path(tmp, "ckpt"), quiet=True)  # fmt: skip
+        run = loop.Run(
+            recipe=get_recipe("ours"),
+            train=cfg,
+            policy={},
+            mixture=[MixtureEntry(url)],
+            out=Path(tmp, "ckpt"),
+            quiet=True,
+        )
         trainer = loop.Trainer(run, loop.distributed.setup("cpu"))
         steps, matmuls = timed_steps(trainer)
         flops, matmul = 3 * count_flops(trainer.model.config, BATCH), 2 * MATMUL_N**3
         seconds, peak = statistics.median(steps), matmul / statistics.median(matmuls)
         mfu = statistics.median(flops / s / (matmul / m) for s, m in zip(steps, matmuls, strict=True))
         print(json.dumps({"bench": "matmul_fp32", "n": MATMUL_N, "threads": threads, "gflops": peak / 1e9}), flush=True)
-        print(json.dumps({"bench": "train_step", "batch": BATCH, "image_size": trainer.model.config.image_size,
-                          "median_s": seconds, "samples_per_s": BATCH / seconds, "gflop_per_step": flops / 1e9,
-                          "mfu": mfu, "target_mfu": 0.35}), flush=True)  # fmt: skip
+        print(
+            json.dumps(
+                {
+                    "bench": "train_step",
+                    "batch": BATCH,
+                    "image_size": trainer.model.config.image_size,
+                    "median_s": seconds,
+                    "samples_per_s": BATCH / seconds,
+                    "gflop_per_step": flops / 1e9,
+                    "mfu": mfu,
+                    "target_mfu": 0.35,
+                }
+            ),
+            flush=True,
+        )
         rate = loader_rate(trainer, cfg.workers)
         ratio = rate * seconds
-        print(json.dumps({"bench": "loader", "workers": cfg.workers, "batches_per_s": rate, "steps_per_s": 1 / seconds,
-                          "ratio": ratio, "target_ratio": 3}), flush=True)  # fmt: skip
+        print(
+            json.dumps(
+                {
+                    "bench": "loader",
+                    "workers": cfg.workers,
+                    "batches_per_s": rate,
+                    "steps_per_s": 1 / seconds,
+                    "ratio": ratio,
+                    "target_ratio": 3,
+                }
+            ),
+            flush=True,
+        )
         exe = str(Path(sys.executable).with_name("advdex-train"))
         rss, wall = peak_rss(
             [exe, url, "--steps", str(RSS_STEPS), "--log-every", "5", "--out", f"{tmp}/rss", "--quiet"]
         )
         last = json.loads(Path(tmp, "rss", "metrics.jsonl").read_text().splitlines()[-1])  # steps 11-15 of the loop
-        print(json.dumps({"bench": "train_rss", "steps": RSS_STEPS, "workers": cfg.workers, "peak_rss_gb": rss / 1e9,
-                          "wall_s": wall, "target_gb": 4.0, "loop_samples_per_s": last["samples_per_s"],
-                          "loop_data_wait_s": last["data_wait_s"]}), flush=True)  # fmt: skip
+        print(
+            json.dumps(
+                {
+                    "bench": "train_rss",
+                    "steps": RSS_STEPS,
+                    "workers": cfg.workers,
+                    "peak_rss_gb": rss / 1e9,
+                    "wall_s": wall,
+                    "target_gb": 4.0,
+                    "loop_samples_per_s": last["samples_per_s"],
+                    "loop_data_wait_s": last["data_wait_s"],
+                }
+            ),
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

@@ -55,15 +55,21 @@ def ceiling(pool, n: int = 5_000_000) -> float:
 
 def one_pass(trials, workers: int, render: bool) -> dict:
     target = "bench_trials:RenderedRandom" if render else "advdex_eval.runner.policies:RandomPolicy"
-    config = WorkerConfig(PolicySpec("random", target), PolicyContext("dexh13", (TASK,), 10.0, 0),
-                          time_limit_s=TIME_LIMIT_S, threads=worker_threads(workers))  # fmt: skip
+    config = WorkerConfig(
+        PolicySpec("random", target),
+        PolicyContext("dexh13", (TASK,), 10.0, 0),
+        time_limit_s=TIME_LIMIT_S,
+        threads=worker_threads(workers),
+    )
     start, stamps = time.perf_counter(), []
     for record in run_pool(trials, config, workers, timeout_s=600):
         if record["status"] == "error":
             raise RuntimeError(f"trial {record['index']} failed: {record['reason']}")
         stamps.append(time.perf_counter())
-    return {"steady_trials_per_s": (len(stamps) - workers) / (stamps[-1] - stamps[workers - 1]),
-            "wall_s": stamps[-1] - start}  # fmt: skip
+    return {
+        "steady_trials_per_s": (len(stamps) - workers) / (stamps[-1] - stamps[workers - 1]),
+        "wall_s": stamps[-1] - start,
+    }
 
 
 def main() -> None:
@@ -80,19 +86,40 @@ def main() -> None:
                 runs[workers].append(one_pass(trials, workers, args.render))
                 ceilings.append(ceiling(pool))
     for workers, passes in runs.items():
-        print(json.dumps({"bench": "trials_throughput", "task": TASK, "trials": len(trials), "workers": workers,
-                          "render": args.render, "time_limit_s": TIME_LIMIT_S,
-                          "median_trials_per_s": round(statistics.median(p["steady_trials_per_s"] for p in passes), 3),
-                          "median_wall_s": round(statistics.median(p["wall_s"] for p in passes), 2),
-                          "runs_trials_per_s": [round(p["steady_trials_per_s"], 3) for p in passes]}),
-              flush=True)  # fmt: skip
+        print(
+            json.dumps(
+                {
+                    "bench": "trials_throughput",
+                    "task": TASK,
+                    "trials": len(trials),
+                    "workers": workers,
+                    "render": args.render,
+                    "time_limit_s": TIME_LIMIT_S,
+                    "median_trials_per_s": round(statistics.median(p["steady_trials_per_s"] for p in passes), 3),
+                    "median_wall_s": round(statistics.median(p["wall_s"] for p in passes), 2),
+                    "runs_trials_per_s": [round(p["steady_trials_per_s"], 3) for p in passes],
+                }
+            ),
+            flush=True,
+        )
     # each 2-worker pass over the 1-worker pass just before it (the same load, mostly)
     pairs = zip(runs[1], runs[2], strict=True)
     ratio = statistics.median(b["steady_trials_per_s"] / a["steady_trials_per_s"] for a, b in pairs)
-    print(json.dumps({"bench": "trials_speedup_2_vs_1_workers", "render": args.render, "ratio": round(ratio, 3),
-                      "target": TARGET, "meets_target": ratio >= TARGET,
-                      "machine_ceiling_ratio": round(statistics.median(ceilings), 3), "cpus": os.cpu_count(),
-                      "load_avg_1min": round(os.getloadavg()[0], 2)}), flush=True)  # fmt: skip
+    print(
+        json.dumps(
+            {
+                "bench": "trials_speedup_2_vs_1_workers",
+                "render": args.render,
+                "ratio": round(ratio, 3),
+                "target": TARGET,
+                "meets_target": ratio >= TARGET,
+                "machine_ceiling_ratio": round(statistics.median(ceilings), 3),
+                "cpus": os.cpu_count(),
+                "load_avg_1min": round(os.getloadavg()[0], 2),
+            }
+        ),
+        flush=True,
+    )
 
 
 if __name__ == "__main__":

@@ -134,8 +134,9 @@ def takeover(args) -> None:
     expert = ScriptedPolicy(PolicyContext("dexh13", (task,), 10.0, 0))
     policy = Takeover(policies(args.ckpt, task), expert, args.kmin, args.kmax)
     args.out.mkdir(parents=True, exist_ok=True)
-    config = SimpleNamespace(watch_argument=RecordSettings(str(args.out), "glove", "dexh13"), control_hz=10.0,
-                             image_size=args.image_size)  # fmt: skip
+    config = SimpleNamespace(
+        watch_argument=RecordSettings(str(args.out), "glove", "dexh13"), control_hz=10.0, image_size=args.image_size
+    )
     watcher = FromSwitch(Recorder(config), policy)
     env = TaskEnv(task, embodiment="dexh13", variant=variant, image_size=args.image_size)
     kept = 0

@@ -20,8 +20,11 @@ from sklearn.linear_model import RidgeCV
 
 
 def features(ckpt: str, store: str, out: Path) -> dict[str, np.ndarray]:
-    subprocess.run(["advdex-train", "features", store, "--ckpt", ckpt, "--out", str(out), "--overwrite"],
-                   check=True, stdout=subprocess.DEVNULL)  # fmt: skip
+    subprocess.run(
+        ["advdex-train", "features", store, "--ckpt", ckpt, "--out", str(out), "--overwrite"],
+        check=True,
+        stdout=subprocess.DEVNULL,
+    )
     with np.load(out) as f:
         return {k: f[k] for k in ("z", "episode")}
 
@@ -49,13 +52,22 @@ def main() -> None:
     y_train, y_held = initial_xy(args.train, train["episode"]), initial_xy(args.held, held["episode"])
     probe = RidgeCV(alphas=np.logspace(-3, 3, 13)).fit(train["z"], y_train)
     mean = y_train.mean(0, keepdims=True)
-    print(json.dumps({
-        "probe_cm": {"train": median_cm(probe.predict(train["z"]), y_train),
-                     "held": median_cm(probe.predict(held["z"]), y_held)},
-        "mean_cm": {"train": median_cm(mean, y_train), "held": median_cm(mean, y_held)},
-        "r2": {"train": round(probe.score(train["z"], y_train), 2), "held": round(probe.score(held["z"], y_held), 2)},
-        "windows": {"train": len(y_train), "held": len(y_held)},
-    }))  # fmt: skip
+    print(
+        json.dumps(
+            {
+                "probe_cm": {
+                    "train": median_cm(probe.predict(train["z"]), y_train),
+                    "held": median_cm(probe.predict(held["z"]), y_held),
+                },
+                "mean_cm": {"train": median_cm(mean, y_train), "held": median_cm(mean, y_held)},
+                "r2": {
+                    "train": round(probe.score(train["z"], y_train), 2),
+                    "held": round(probe.score(held["z"], y_held), 2),
+                },
+                "windows": {"train": len(y_train), "held": len(y_held)},
+            }
+        )
+    )
 
 
 if __name__ == "__main__":

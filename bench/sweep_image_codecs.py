@@ -38,9 +38,13 @@ def measure(images: np.ndarray, codec, chunk: int, root: Path, shard: int | None
         shutil.rmtree(path, ignore_errors=True)
         start = time.perf_counter()
         arr = zarr.create_array(
-            zarr.storage.LocalStore(path), shape=images.shape, dtype="uint8", chunks=(chunk, *images.shape[1:]),
-            shards=(shard, *images.shape[1:]) if shard else None, compressors=codec,
-        )  # fmt: skip
+            zarr.storage.LocalStore(path),
+            shape=images.shape,
+            dtype="uint8",
+            chunks=(chunk, *images.shape[1:]),
+            shards=(shard, *images.shape[1:]) if shard else None,
+            compressors=codec,
+        )
         arr[:] = images
         write_s.append(time.perf_counter() - start)
     size = sum(f.stat().st_size for f in path.rglob("*") if f.is_file())

@@ -112,8 +112,9 @@ def corrupt(root: Path, name: str, how: str, pick: int, byte: int, rehashed: boo
 def predicted(ckpt: Path, store: str, out: Path):
     """``advdex-eval predict``; its result is the predicted chunks (stdout only names the store written)."""
     shutil.rmtree(out, ignore_errors=True)
-    result = invoke(advdex_eval, "predict", "--ckpt", ckpt, store, "--every", "6", "--out", out, "--threads", "1",
-                    "--quiet")  # fmt: skip
+    result = invoke(
+        advdex_eval, "predict", "--ckpt", ckpt, store, "--every", "6", "--out", out, "--threads", "1", "--quiet"
+    )
     if result.code == 0:
         import zarr
 
@@ -159,8 +160,9 @@ def fuzz(pristine, tmp_path_factory, case, rehashed, pick, byte) -> None:
     check(tool(ckpt, pristine["store"], where / "out.pred.zarr"), pristine["intact"][tool.__name__], str(ckpt))
 
 
-CASE = dict(case=st.sampled_from(CASES), rehashed=st.booleans(), pick=st.integers(0, 1000),
-            byte=st.integers(0, 1 << 20))  # fmt: skip
+CASE = dict(
+    case=st.sampled_from(CASES), rehashed=st.booleans(), pick=st.integers(0, 1000), byte=st.integers(0, 1 << 20)
+)
 
 
 test_fuzz_checkpoints_quick, test_fuzz_checkpoints_long = quick_and_long(fuzz, **CASE)

@@ -134,8 +134,12 @@ def fuzz(pristine, tmp_path_factory, kind, how, pick, byte):
         assert "Traceback" not in result.stderr and (result.code == 0 or result.one_line_error), result.stderr
 
 
-CASE = dict(kind=st.sampled_from(("store", "predictions", "npz")), how=st.sampled_from(CORRUPTIONS),
-            pick=st.integers(0, 1000), byte=st.integers(0, 1 << 20))  # fmt: skip
+CASE = dict(
+    kind=st.sampled_from(("store", "predictions", "npz")),
+    how=st.sampled_from(CORRUPTIONS),
+    pick=st.integers(0, 1000),
+    byte=st.integers(0, 1 << 20),
+)
 
 
 test_fuzz_quick, test_fuzz_long = quick_and_long(fuzz, **CASE)

@@ -36,8 +36,9 @@ ONE_THREAD = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 WORKERS_START_S = 300  # generous: the workers appear once the tool has imported torch, on a busy machine too
 WORKERS_GONE_S = 2.0
 
-needs_exe = pytest.mark.skipif(shutil.which("advdex-eval") is None or shutil.which("advdex-train") is None,
-                               reason="console scripts not installed")  # fmt: skip
+needs_exe = pytest.mark.skipif(
+    shutil.which("advdex-eval") is None or shutil.which("advdex-train") is None, reason="console scripts not installed"
+)
 
 
 @dataclasses.dataclass
@@ -57,8 +58,14 @@ def _workers(pid: int) -> set[int]:
 def interrupt(command: list[str], cwd: Path, signal_name: str, n_workers: int) -> Interrupted:
     """Run ``command`` in the background of a bash script, send it ``signal_name`` once ``n_workers`` workers
     run, and report its exit code and what became of its processes."""
-    script = subprocess.Popen(["bash", "-c", SCRIPT, "bash", *command], cwd=cwd, stdin=subprocess.PIPE,
-                              stdout=subprocess.PIPE, text=True, env=ONE_THREAD)  # fmt: skip
+    script = subprocess.Popen(
+        ["bash", "-c", SCRIPT, "bash", *command],
+        cwd=cwd,
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+        env=ONE_THREAD,
+    )
     try:
         pid = int(script.stdout.readline())
         deadline, seen = time.monotonic() + WORKERS_START_S, set()
@@ -74,8 +81,9 @@ def interrupt(command: list[str], cwd: Path, signal_name: str, n_workers: int) -
             time.sleep(0.02)
         last = script.stdout.read().strip()
         assert last.startswith("exit "), last
-        return Interrupted(int(last.split()[1]), (cwd / "stderr.txt").read_text(), seen,
-                           still_alive_after(seen, WORKERS_GONE_S))  # fmt: skip
+        return Interrupted(
+            int(last.split()[1]), (cwd / "stderr.txt").read_text(), seen, still_alive_after(seen, WORKERS_GONE_S)
+        )
     finally:
         if script.poll() is None:
             script.kill()
@@ -121,20 +129,81 @@ def replay_store(path: Path) -> str:
 EVAL_SMALL = ["--image-size", "16", "--workers", "2", "--time-limit", "0.5", "--quiet"]
 COMMANDS: dict[str, tuple[Callable[[Path], list[str]], int, Callable[[Path], None]]] = {
     # name: (the command line in a folder, its workers, the check of its output "out" in that folder)
-    "trials": (lambda d: ["advdex-eval", "trials", "--policy", "random", "--tasks", "grasp_single", "--trials", "2",
-                          *EVAL_SMALL, "--out", "out"], 2, check_results_marked_interrupted),
-    "demos": (lambda d: ["advdex-eval", "demos", "--embodiment", "dexh13", "--task", "grasp_single", "-n", "1",
-                         *EVAL_SMALL, "--out", "out"], 2, check_demos_marked_interrupted),
-    "replay": (lambda d: ["advdex-eval", "replay", replay_store(d / "demos.zarr"), "--workers", "2", "--quiet",
-                          "--out", "out"], 2, check_results_marked_interrupted),
-    "train": (lambda d: ["advdex-train", make_store(d / "gripper.zarr", "gripper"), "--steps", "100000", "--batch", "8",
-                         "--out", "out", *TINY_SETS, *FAST, "--workers", "1"], 1, check_checkpoint_complete),
-}  # fmt: skip
+    "trials": (
+        lambda d: [
+            "advdex-eval",
+            "trials",
+            "--policy",
+            "random",
+            "--tasks",
+            "grasp_single",
+            "--trials",
+            "2",
+            *EVAL_SMALL,
+            "--out",
+            "out",
+        ],
+        2,
+        check_results_marked_interrupted,
+    ),
+    "demos": (
+        lambda d: [
+            "advdex-eval",
+            "demos",
+            "--embodiment",
+            "dexh13",
+            "--task",
+            "grasp_single",
+            "-n",
+            "1",
+            *EVAL_SMALL,
+            "--out",
+            "out",
+        ],
+        2,
+        check_demos_marked_interrupted,
+    ),
+    "replay": (
+        lambda d: [
+            "advdex-eval",
+            "replay",
+            replay_store(d / "demos.zarr"),
+            "--workers",
+            "2",
+            "--quiet",
+            "--out",
+            "out",
+        ],
+        2,
+        check_results_marked_interrupted,
+    ),
+    "train": (
+        lambda d: [
+            "advdex-train",
+            make_store(d / "gripper.zarr", "gripper"),
+            "--steps",
+            "100000",
+            "--batch",
+            "8",
+            "--out",
+            "out",
+            *TINY_SETS,
+            *FAST,
+            "--workers",
+            "1",
+        ],
+        1,
+        check_checkpoint_complete,
+    ),
+}
 # make test: every command once, each signal twice (trials and replay share the runner; demos and train have
 # their own loops); `make long` (-m long): every command with both signals. Each case costs a tool's start.
 QUICK = {("trials", "INT"), ("replay", "TERM"), ("demos", "TERM"), ("train", "INT")}
-CASES = [pytest.param(name, signal_name, marks=() if (name, signal_name) in QUICK else pytest.mark.long)
-         for name in COMMANDS for signal_name in ("INT", "TERM")]  # fmt: skip
+CASES = [
+    pytest.param(name, signal_name, marks=() if (name, signal_name) in QUICK else pytest.mark.long)
+    for name in COMMANDS
+    for signal_name in ("INT", "TERM")
+]
 
 
 @needs_exe

@@ -37,8 +37,9 @@ def test_trials_video_markdown_then_shards_merged_equal_the_whole_run(tmp_path):
         and task["ci95"] == pytest.approx([0.0, 0.65762], abs=1e-5)
     )
     records = lines(tmp_path / "r" / "trials.jsonl")
-    assert [(r["task"], r["trial"], r["region"], r["status"]) for r in records] == [("push_cube", k, 0, "failure")
-                                                                                   for k in range(2)]  # fmt: skip
+    assert [(r["task"], r["trial"], r["region"], r["status"]) for r in records] == [
+        ("push_cube", k, 0, "failure") for k in range(2)
+    ]
     assert (
         records[0]["steps"] == 10
         and records[0]["time"] == pytest.approx(1.0)
@@ -69,13 +70,16 @@ def test_bad_names_and_values_are_one_line_listing_the_valid_ones(tmp_path):
         (["--tasks", "fly"], "or a group (seen, human, all)"),
         (["--embodiment", "robot"], "unknown embodiment 'robot'; expected one of dexh13, mano, gripper"),
         (["--variant", "dark"], "unknown variant 'dark'; expected one of default, unseen_objects"),
-        (["--policy", "smart"], "unknown policy 'smart' (no such name or checkpoint directory); expected hold, random, "
-                                "replay:STORE, scripted, a checkpoint directory, - (a checkpoint directory on stdin)"),
+        (
+            ["--policy", "smart"],
+            "unknown policy 'smart' (no such name or checkpoint directory); expected hold, random, "
+            "replay:STORE, scripted, a checkpoint directory, - (a checkpoint directory on stdin)",
+        ),
         (["--trials", "21"], "--trials must be in 1..20"),
         (["--shard", "2/2"], "--shard 2/2: expected 0 <= I < N"),
         (["--control-hz", "15"], "--control-hz 15: physics runs at 500 Hz, so the control rate must divide it"),
         (["--variant", "unseen_objects", "--tasks", "push_cube"], "task 'push_cube' has no variant 'unseen_objects'"),
-    ]  # fmt: skip
+    ]
     for args, message in cases:
         policy = [] if "--policy" in args else ["--policy", "random"]
         code, out, err = invoke(main, "trials", *policy, *args, "--out", str(tmp_path / "x"))
@@ -95,8 +99,13 @@ def _checkpoint(root, jaas_version: int):
     """A checkpoint directory whose manifest is right and whose config says ``jaas_version``."""
     root.mkdir()
     config = {"format": "advdex-checkpoint", "version": 1, "jaas_version": jaas_version, "policy": {}}
-    files = {"config.json": json.dumps(config), "model.safetensors": "x", "stats.json": "{}", "domains.json": "[]",
-             "metrics.jsonl": ""}  # fmt: skip
+    files = {
+        "config.json": json.dumps(config),
+        "model.safetensors": "x",
+        "stats.json": "{}",
+        "domains.json": "[]",
+        "metrics.jsonl": "",
+    }
     manifest = {}
     for name, text in files.items():
         (root / name).write_text(text)
@@ -107,11 +116,37 @@ def _checkpoint(root, jaas_version: int):
 
 def test_checkpoints_that_do_not_load_are_one_line(tmp_path):
     future = _checkpoint(tmp_path / "future", jaas_version=2)
-    code, out, err = invoke(main, "trials", "--policy", "-", "--tasks", "push_cube", "--trials", "1",
-                         "--out", str(tmp_path / "r"), "--quiet", stdin=f"{future}\n")  # fmt: skip
+    code, out, err = invoke(
+        main,
+        "trials",
+        "--policy",
+        "-",
+        "--tasks",
+        "push_cube",
+        "--trials",
+        "1",
+        "--out",
+        str(tmp_path / "r"),
+        "--quiet",
+        stdin=f"{future}\n",
+    )
     assert code == 2 and out == "" and err == f"error: {future}: config.json has jaas_version 2, expected 1\n"
     (future / "stats.json").write_text('{"changed": true}')
-    code, out, err = invoke(main, "trials", "--policy", str(future), "--tasks", "push_cube", "--trials",
-                         "1", "--out", str(tmp_path / "r"), "--quiet", "--overwrite")  # fmt: skip
-    assert code == 2 and err == f"error: {future}: stats.json does not match its sha256 in MANIFEST.json (changed " \
-                                "after saving)\n"  # fmt: skip
+    code, out, err = invoke(
+        main,
+        "trials",
+        "--policy",
+        str(future),
+        "--tasks",
+        "push_cube",
+        "--trials",
+        "1",
+        "--out",
+        str(tmp_path / "r"),
+        "--quiet",
+        "--overwrite",
+    )
+    assert (
+        code == 2
+        and err == f"error: {future}: stats.json does not match its sha256 in MANIFEST.json (changed after saving)\n"
+    )

@@ -62,8 +62,13 @@ def record_one(tmp_path: Path, embodiment: str, labels: str = "glove", seed: int
     env.observation() at every frame. Returns (record, arrays of the file, states)."""
     domain = "human_video" if labels == "video" else demos.DOMAINS[embodiment]
     context = PolicyContext(embodiment, (TASK,), 10.0, seed)
-    config = WorkerConfig(PolicySpec("press", TARGET), context, embodiment=embodiment, image_size=SIZE,
-                          watch_argument=RecordSettings(str(tmp_path), labels, domain, True, seed))  # fmt: skip
+    config = WorkerConfig(
+        PolicySpec("press", TARGET),
+        context,
+        embodiment=embodiment,
+        image_size=SIZE,
+        watch_argument=RecordSettings(str(tmp_path), labels, domain, True, seed),
+    )
     recorder = Recorder(config)
     make = video_env if labels == "video" else TaskEnv
     env = make(TASK, embodiment=embodiment, image_size=SIZE, render=False)
@@ -71,8 +76,13 @@ def record_one(tmp_path: Path, embodiment: str, labels: str = "glove", seed: int
     states = []
     recorder.begin(trial)
     try:
-        record = run_trial(env, PressPolicy(context), trial, replan=8,
-                           watch=lambda e: (recorder(e), states.append(e.observation()["state"])))  # fmt: skip
+        record = run_trial(
+            env,
+            PressPolicy(context),
+            trial,
+            replan=8,
+            watch=lambda e: (recorder(e), states.append(e.observation()["state"])),
+        )
         record |= recorder.finish(record)
     finally:
         recorder.close()
@@ -114,8 +124,9 @@ def test_mano_labels_through_jaas_map_reproduce_the_simulator_state(tmp_path):
     from jaas_map.convert import ConvertOptions, convert
 
     record, a, states = record_one(tmp_path, "mano")
-    store = open_store(convert([str(tmp_path / record["file"])], str(tmp_path / "s.zarr"),
-                               ConvertOptions(source="mano", quiet=True)))  # fmt: skip
+    store = open_store(
+        convert([str(tmp_path / record["file"])], str(tmp_path / "s.zarr"), ConvertOptions(source="mano", quiet=True))
+    )
     np.testing.assert_allclose(store.load("jaas")[:, :54], states[:, :54], atol=1e-5)
     assert store.load("jaas_mask")[:, :54].all() and not store.load("jaas_mask")[:, 54:].any()
     assert store.domains == ["human_glove"] and store.tasks == [TASK] and store.has_tactile
@@ -187,8 +198,13 @@ def test_video_demos_differ_from_glove_by_the_noise_and_jaas_map_masks_dropped_f
     shift = np.linalg.norm(video["camera_pose"][:3] - glove["camera_pose"][:3])
     assert 0.001 < shift <= 2 * np.sqrt(3) * VIDEO_NOISE.camera_position_sd_m + 1e-6  # the camera was moved
     assert np.abs(video["images"][0].astype(int) - glove["images"][0].astype(int)).mean() > 1
-    store = open_store(convert([str(tmp_path / f"v{seed}" / video_record["file"])], str(tmp_path / "v.zarr"),
-                               ConvertOptions(source="mano", quiet=True)))  # fmt: skip
+    store = open_store(
+        convert(
+            [str(tmp_path / f"v{seed}" / video_record["file"])],
+            str(tmp_path / "v.zarr"),
+            ConvertOptions(source="mano", quiet=True),
+        )
+    )
     mask = store.load("jaas_mask")
     assert not mask[~valid].any() and mask[valid][:, :54].all()
     assert store.domains == ["human_video"]
@@ -256,9 +272,29 @@ def test_workers_keep_the_same_first_successes_and_summary(tmp_path):
 
 
 def test_failures_are_counted_and_too_few_successes_exit_1(tmp_path):
-    code, out, err = invoke(main, "demos", "--embodiment", "dexh13", "--task", "grasp_single", "-n", "1",
-                         "--out", str(tmp_path / "d"), "--policy", "random", "--image-size", str(SIZE),
-                         "--time-limit", "0.3", "--max-attempts", "2", "--workers", "0", "--json")  # fmt: skip
+    code, out, err = invoke(
+        main,
+        "demos",
+        "--embodiment",
+        "dexh13",
+        "--task",
+        "grasp_single",
+        "-n",
+        "1",
+        "--out",
+        str(tmp_path / "d"),
+        "--policy",
+        "random",
+        "--image-size",
+        str(SIZE),
+        "--time-limit",
+        "0.3",
+        "--max-attempts",
+        "2",
+        "--workers",
+        "0",
+        "--json",
+    )
     assert code == 1 and "error: only 0 of 1 grasp_single demonstrations succeeded in 2 episodes" in err
     summary = json.loads(out)
     assert summary["n_failures"] == 2 and summary["n_success"] == 0 and not summary["complete"]
@@ -268,16 +304,41 @@ def test_failures_are_counted_and_too_few_successes_exit_1(tmp_path):
 
 
 def test_overwrite_and_keep_failures(tmp_path):
-    base = ["demos", "--embodiment", "gripper", "--task", TASK, "--image-size", str(SIZE), "--workers", "0",
-            "--quiet", "--out", str(tmp_path / "d"), "--policy"]  # fmt: skip
+    base = [
+        "demos",
+        "--embodiment",
+        "gripper",
+        "--task",
+        TASK,
+        "--image-size",
+        str(SIZE),
+        "--workers",
+        "0",
+        "--quiet",
+        "--out",
+        str(tmp_path / "d"),
+        "--policy",
+    ]
     code, out, _ = invoke(main, *base, "press", "-n", "2")
     assert code == 0 and out.split() == [str(tmp_path / "d" / f"press_button-000{k}.npz") for k in range(2)]
     code, _, err = invoke(main, *base, "press", "-n", "1")
     assert code == 2 and "demos.json exists; pass --overwrite" in err
     code, out, _ = invoke(main, *base, "press", "-n", "1", "--overwrite")
     assert code == 0 and sorted(p.name for p in (tmp_path / "d").glob("*.npz")) == ["press_button-0000.npz"]
-    code, out, _ = invoke(main, *base, "random", "-n", "1", "--overwrite", "--keep-failures",
-                       "--max-attempts", "1", "--time-limit", "0.2", "--json")  # fmt: skip
+    code, out, _ = invoke(
+        main,
+        *base,
+        "random",
+        "-n",
+        "1",
+        "--overwrite",
+        "--keep-failures",
+        "--max-attempts",
+        "1",
+        "--time-limit",
+        "0.2",
+        "--json",
+    )
     assert code == 1 and json.loads(out)["failures"][0]["file"] == "failures/press_button-0000.npz"
     with np.load(tmp_path / "d" / "failures" / "press_button-0000.npz") as data:
         assert not bool(data["success"]) and len(data["qpos"]) == 3
@@ -294,17 +355,21 @@ def test_overwrite_and_keep_failures(tmp_path):
         (["--embodiment", "mano", "--task", "juggle"], "unknown task 'juggle'; expected one of grasp_single"),
         (["--embodiment", "dexh13", "--task", TASK, "--labels", "video"], "--labels video is for the human hand"),
         (["--embodiment", "mano", "--task", TASK, "--labels", "mocap"], "unknown --labels 'mocap'; expected one of"),
-        (["--embodiment", "mano", "--task", "push_cube", "--objects", "unseen"],
-         "task 'push_cube' has no unseen_objects variant (--objects unseen); it has --env shifted; --objects unseen "
-         "works for grasp_single, grasp_multi"),
-        (["--embodiment", "mano", "--task", "grasp_single", "--objects", "unseen", "--env", "shifted"],
-         "no task variant has both"),
+        (
+            ["--embodiment", "mano", "--task", "push_cube", "--objects", "unseen"],
+            "task 'push_cube' has no unseen_objects variant (--objects unseen); it has --env shifted; --objects unseen "
+            "works for grasp_single, grasp_multi",
+        ),
+        (
+            ["--embodiment", "mano", "--task", "grasp_single", "--objects", "unseen", "--env", "shifted"],
+            "no task variant has both",
+        ),
         (["--embodiment", "mano", "--task", TASK, "--env", "moon"], "unknown --env 'moon'; expected one of default"),
         (["--embodiment", "mano", "--task", TASK, "--policy", "nope"], "unknown policy 'nope'"),
         (["--embodiment", "mano", "--task", TASK, "--control-hz", "7"], "the control rate must divide it"),
         (["--embodiment", "mano", "--task", TASK, "--max-attempts", "1"], "--max-attempts 1 is less than -n 2"),
     ],
-)  # fmt: skip
+)
 def test_bad_input_is_one_line_and_exit_2(tmp_path, args, message):
     code, out, err = invoke(main, "demos", *args, "-n", "2", "--out", str(tmp_path / "d"))
     assert code == 2 and out == "" and err.startswith("error: ") and len(err.strip().splitlines()) == 1
@@ -325,8 +390,11 @@ def test_help_says_which_tasks_have_which_variant():
 def demos_pipe(demos: list[str], source: str, cwd: Path, in_shell: bool) -> dict:
     """``advdex-eval demos ... | jaas-map --from SOURCE --out s.zarr | jaas-map inspect --json`` in a shell, or the
     same three commands in this process (``cwd`` its working directory), each one's stdout the next one's stdin."""
-    commands = [(main, ["demos", *demos, "--quiet"]), (jaas_map, ["--from", source, "--out", "s.zarr", "--quiet"]),
-                (jaas_map, ["inspect", "--json"])]  # fmt: skip
+    commands = [
+        (main, ["demos", *demos, "--quiet"]),
+        (jaas_map, ["--from", source, "--out", "s.zarr", "--quiet"]),
+        (jaas_map, ["inspect", "--json"]),
+    ]
     if in_shell:
         tools = {main: "advdex-eval", jaas_map: "jaas-map"}
         pipe = " | ".join(f"{tools[tool]} {' '.join(args)}" for tool, args in commands)
@@ -341,8 +409,22 @@ def demos_pipe(demos: list[str], source: str, cwd: Path, in_shell: bool) -> dict
 
 def test_demos_pipe_into_jaas_map_and_inspect(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    demos = ["--embodiment", "mano", "--task", TASK, "-n", "2", "--out", "d", "--policy", "press", "--image-size",
-             str(SIZE), "--workers", "0"]  # fmt: skip
+    demos = [
+        "--embodiment",
+        "mano",
+        "--task",
+        TASK,
+        "-n",
+        "2",
+        "--out",
+        "d",
+        "--policy",
+        "press",
+        "--image-size",
+        str(SIZE),
+        "--workers",
+        "0",
+    ]
     summary = demos_pipe(demos, "mano", tmp_path, in_shell=False)
     assert summary["domains"] == {"human_glove": {"episodes": 2, "frames": summary["frames"]}}
     assert summary["tasks"][TASK]["episodes"] == 2 and summary["image"] == [SIZE, SIZE, 3]
@@ -362,15 +444,28 @@ def scripted_missing() -> str | None:
     return None
 
 
-@pytest.mark.parametrize(("embodiment", "source", "domain"),
-                         [("mano", "mano", "human_glove"), ("dexh13", "dexh13", "dexh13"),
-                          ("gripper", "gripper", "gripper")])  # fmt: skip
+@pytest.mark.parametrize(
+    ("embodiment", "source", "domain"),
+    [("mano", "mano", "human_glove"), ("dexh13", "dexh13", "dexh13"), ("gripper", "gripper", "gripper")],
+)
 def test_scripted_demos_pipe_into_jaas_map(tmp_path, monkeypatch, embodiment, source, domain):
     if scripted_missing():
         pytest.skip(scripted_missing())
     monkeypatch.chdir(tmp_path)
-    demos = ["--embodiment", embodiment, "--task", "grasp_single", "-n", "2", "--out", "d", "--image-size", str(SIZE),
-             "--workers", "0"]  # fmt: skip
+    demos = [
+        "--embodiment",
+        embodiment,
+        "--task",
+        "grasp_single",
+        "-n",
+        "2",
+        "--out",
+        "d",
+        "--image-size",
+        str(SIZE),
+        "--workers",
+        "0",
+    ]
     summary = demos_pipe(demos, source, tmp_path, in_shell=embodiment == "mano")  # the README's pipe, in a shell
     assert summary["domains"] == {domain: {"episodes": 2, "frames": summary["frames"]}}
     assert summary["tasks"]["grasp_single"]["episodes"] == 2 and summary["image"] == [SIZE, SIZE, 3]

@@ -149,8 +149,14 @@ class JumpingPolicy:
 def test_a_jumping_policy_moves_the_arm_at_its_limits_and_the_trial_counts_the_clipping():
     env = TaskEnv("push_cube", "dexh13", render=False)
     speeds = []
-    record = run_trial(env, JumpingPolicy(), Trial(0, 0, protocol("push_cube", 0)[0]), replan=8, time_limit_s=2.0,
-                       watch=lambda e: speeds.append(np.linalg.norm(e.data.qvel[e.hand.dofs[:3]])))  # fmt: skip
+    record = run_trial(
+        env,
+        JumpingPolicy(),
+        Trial(0, 0, protocol("push_cube", 0)[0]),
+        replan=8,
+        time_limit_s=2.0,
+        watch=lambda e: speeds.append(np.linalg.norm(e.data.qvel[e.hand.dofs[:3]])),
+    )
     assert record["steps"] == 20 and record["clipped_steps"] == 20 and record["clipped_by"]["wrist_speed"] == 20
     assert record["limit_ratio_max"] > 5  # 1 m asked for in 0.1 s: 10 m/s, the arm's limit 1.7
     assert max(speeds) < 1.1 * PANDA.speed

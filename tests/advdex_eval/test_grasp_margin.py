@@ -27,12 +27,20 @@ from advdex_eval.sim.grasp_margin import GraspMargin, closing_directions, finger
 from advdex_eval.tasks import protocol
 
 FLEXING = {  # the controls with a closing direction, and the direction
-    "dexh13": {**{f"{f}_{k}": 1 for f in ("index", "middle", "ring") for k in (1, 2)},
-               **{f"thumb_{k}": 1 for k in (1, 2, 3)}},
-    "mano": {**{f"{f}_{j}_z": 1 for f in ("index", "middle", "ring", "pinky") for j in ("mcp", "pip", "dip")},
-             "thumb_cmc_z": 1, "thumb_mcp_y": -1, "thumb_mcp_z": 1, "thumb_ip_y": -1, "thumb_ip_z": 1},
+    "dexh13": {
+        **{f"{f}_{k}": 1 for f in ("index", "middle", "ring") for k in (1, 2)},
+        **{f"thumb_{k}": 1 for k in (1, 2, 3)},
+    },
+    "mano": {
+        **{f"{f}_{j}_z": 1 for f in ("index", "middle", "ring", "pinky") for j in ("mcp", "pip", "dip")},
+        "thumb_cmc_z": 1,
+        "thumb_mcp_y": -1,
+        "thumb_mcp_z": 1,
+        "thumb_ip_y": -1,
+        "thumb_ip_z": 1,
+    },
     "gripper": {"width": -1},
-}  # fmt: skip
+}
 
 
 def bare_hand(embodiment: str):
@@ -67,8 +75,11 @@ def test_closing_directions_come_from_the_model_and_close_the_hand(embodiment):
     palm = [g for g in range(model.ngeom) if model.geom_bodyid[g] == hand.root and model.geom_contype[g]]
     in_front = data.geom_xpos[palm[0]] + 0.05 * np.array([0.0, -1.0, 0.0])  # the palm faces canonical -Y
     for k in np.flatnonzero(closing):
-        tips = [s for s in range(model.nsite) if finger[model.site_bodyid[s]] == finger[model.jnt_bodyid[
-            model.actuator_trnid[hand.ctrl[k], 0]]]]  # fmt: skip
+        tips = [
+            s
+            for s in range(model.nsite)
+            if finger[model.site_bodyid[s]] == finger[model.jnt_bodyid[model.actuator_trnid[hand.ctrl[k], 0]]]
+        ]
         pose(model, hand, data, rest)
         before = data.site_xpos[tips].copy()
         moved = rest.copy()
@@ -164,6 +175,10 @@ def test_a_bad_margin_is_an_input_error():
 
 
 def test_trials_records_the_margin_in_its_settings(tmp_path):
-    result = run("advdex-eval trials --policy random --tasks press_button --embodiment mano --trials 1 --image-size 16 "
-                 "--time-limit 0.3 --grasp-margin 0.25 --json --quiet", tmp_path, check=True)  # fmt: skip
+    result = run(
+        "advdex-eval trials --policy random --tasks press_button --embodiment mano --trials 1 --image-size 16 "
+        "--time-limit 0.3 --grasp-margin 0.25 --json --quiet",
+        tmp_path,
+        check=True,
+    )
     assert json.loads(result.stdout)["settings"]["grasp_margin"] == 0.25

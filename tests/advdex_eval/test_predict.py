@@ -37,10 +37,18 @@ LENGTHS = (6, 3)  # the in-process store's episodes: the second is shorter than 
 def chain(piped_run):
     """The checkpoint of ``jaas-map --from mano | advdex-train`` (tests/conftest.py), and its two push_cube trials
     started in the background (they run while the predict test runs)."""
-    command = (f"advdex-eval trials --policy {piped_run.checkpoint} --tasks push_cube --trials 2 --image-size 32 "
-               "--time-limit 1 --out r --quiet")  # fmt: skip
-    trials = subprocess.Popen(["bash", "-c", command], cwd=piped_run.root, stdout=subprocess.PIPE,
-                              stderr=subprocess.PIPE, text=True, env={**os.environ, **ONE_THREAD})  # fmt: skip
+    command = (
+        f"advdex-eval trials --policy {piped_run.checkpoint} --tasks push_cube --trials 2 --image-size 32 "
+        "--time-limit 1 --out r --quiet"
+    )
+    trials = subprocess.Popen(
+        ["bash", "-c", command],
+        cwd=piped_run.root,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, **ONE_THREAD},
+    )
     yield piped_run, trials
     if trials.poll() is None:
         trials.kill()
@@ -78,18 +86,26 @@ def episode(e: int, frames: int) -> Episode:
     pose = np.zeros((frames, 7), np.float32)
     pose[:, :3] = [0.1 * e, 0.2, 0.01]
     pose[:, 3], pose[:, 6] = np.cos(angle / 2), np.sin(angle / 2)  # turning about z
-    return Episode(jaas=jaas, jaas_mask=mask, native=np.zeros((frames, 3), np.float32), domain=f"d{e}",
-                   task=f"task{e}", instruction=["pick up the ball", "open the drawer"][e],
-                   image=rng.integers(0, 256, (frames, 16, 16, 3), dtype=np.uint8),
-                   object_points=rng.normal(0, 0.02, (5, 3)).astype(np.float32), object_pose=pose)  # fmt: skip
+    return Episode(
+        jaas=jaas,
+        jaas_mask=mask,
+        native=np.zeros((frames, 3), np.float32),
+        domain=f"d{e}",
+        task=f"task{e}",
+        instruction=["pick up the ball", "open the drawer"][e],
+        image=rng.integers(0, 256, (frames, 16, 16, 3), dtype=np.uint8),
+        object_points=rng.normal(0, 0.02, (5, 3)).astype(np.float32),
+        object_pose=pose,
+    )
 
 
 @pytest.fixture(scope="module")
 def toy(tmp_path_factory) -> tuple[str, str]:
     """A two-episode store and a checkpoint of a tiny policy with random weights (every part reads its input)."""
     root = tmp_path_factory.mktemp("toy")
-    url = write_store(str(root / "toy.zarr"), [episode(e, n) for e, n in enumerate(LENGTHS)], embodiment="mano",
-                      fps=10.0)  # fmt: skip
+    url = write_store(
+        str(root / "toy.zarr"), [episode(e, n) for e, n in enumerate(LENGTHS)], embodiment="mano", fps=10.0
+    )
     torch.manual_seed(0)
     config = PolicyConfig(**TINY)
     model = AdvDexPolicy(config, policy_stats(open_store(url), config.horizon), ["d0", "d1"])
@@ -107,8 +123,9 @@ def test_sample_frames_every_k():
 
 def test_shapes_ground_truth_padding_and_object_points(toy, tmp_path):
     url, ckpt = toy
-    code, out, err = invoke(main, "predict", "--ckpt", ckpt, url, "--every", "2", "--out",
-                         tmp_path / "p.zarr", "--batch", "2", "--quiet")  # fmt: skip
+    code, out, err = invoke(
+        main, "predict", "--ckpt", ckpt, url, "--every", "2", "--out", tmp_path / "p.zarr", "--batch", "2", "--quiet"
+    )
     assert code == 0 and out == f"{tmp_path / 'p.zarr'}\n" and err == ""
     p = open_predictions(tmp_path / "p.zarr")
     assert p.sample_episode.tolist() == [0, 0, 0, 1, 1] and p.sample_frame.tolist() == [0, 2, 4, 0, 2]
@@ -118,8 +135,13 @@ def test_shapes_ground_truth_padding_and_object_points(toy, tmp_path):
     assert zarr.open_group(str(tmp_path / "p.zarr"), mode="r").attrs["format"] == "jaas-predictions"
     assert p.state[:, 0].tolist() == [0, 2, 4, 100, 102]
     # gt = frames t+1 .. t+4, the episode's last frame repeated; mask False on the repeated rows
-    assert p.gt[:, :, 0].tolist() == [[1, 2, 3, 4], [3, 4, 5, 5], [5, 5, 5, 5], [101, 102, 102, 102],
-                                      [102, 102, 102, 102]]  # fmt: skip
+    assert p.gt[:, :, 0].tolist() == [
+        [1, 2, 3, 4],
+        [3, 4, 5, 5],
+        [5, 5, 5, 5],
+        [101, 102, 102, 102],
+        [102, 102, 102, 102],
+    ]
     valid = p.mask.any(axis=2)
     assert valid.tolist() == [[1, 1, 1, 1], [1, 1, 1, 0], [1, 0, 0, 0], [1, 1, 0, 0], [0, 0, 0, 0]]
     assert not p.mask[valid][:, 54:].any() and p.mask[valid][:, :54].all()
@@ -147,8 +169,12 @@ def test_predictions_do_not_depend_on_batching_or_every_and_horizon_cuts(toy, tm
 def test_checkpoint_policy_reseed_and_act_batch(toy):
     url, ckpt = toy
     item = open_store(url).episode(0)
-    observation = {"image": item.image[1], "state": item.jaas[1], "state_mask": item.jaas_mask[1],
-                   "instruction": item.instruction}  # fmt: skip
+    observation = {
+        "image": item.image[1],
+        "state": item.jaas[1],
+        "state_mask": item.jaas_mask[1],
+        "instruction": item.instruction,
+    }
     policy, other = CheckpointPolicy(ckpt, seed=0), CheckpointPolicy(ckpt, seed=5)
     policy.reseed(5)
     policy.reset("t", item.instruction)
@@ -192,8 +218,9 @@ def test_bad_input_is_one_line_and_exit_2(toy, tmp_path):
         assert not (tmp_path / "out.zarr").exists()
     code, _, err = invoke(main, "predict", "--ckpt", "-", "--out", tmp_path / "o.zarr", stdin=f"{ckpt}\n")
     assert code == 2 and "--ckpt - reads the checkpoint from stdin, so give STORE as an argument" in err
-    code, out, _ = invoke(main, "predict", "--ckpt", "-", url, "--out", tmp_path / "o.zarr", "--quiet",
-                       stdin=f"{ckpt}\n")  # fmt: skip
+    code, out, _ = invoke(
+        main, "predict", "--ckpt", "-", url, "--out", tmp_path / "o.zarr", "--quiet", stdin=f"{ckpt}\n"
+    )
     assert code == 0 and out == f"{tmp_path / 'o.zarr'}\n"
 
 

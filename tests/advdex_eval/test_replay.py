@@ -12,9 +12,12 @@ from jaas_map.cli import main as jaas_map
 
 
 def test_a_demo_s_commands_replay_to_success(tmp_path):
-    result = shell("advdex-eval demos --embodiment dexh13 --task press_button -n 1 --image-size 16 --out d --quiet "
-                   "| jaas-map --from dexh13 --out s.zarr --quiet | advdex-eval replay --json --quiet", tmp_path,
-                   check=True)  # fmt: skip
+    result = shell(
+        "advdex-eval demos --embodiment dexh13 --task press_button -n 1 --image-size 16 --out d --quiet "
+        "| jaas-map --from dexh13 --out s.zarr --quiet | advdex-eval replay --json --quiet",
+        tmp_path,
+        check=True,
+    )
     summary = json.loads(result.stdout)
     assert summary["overall"]["n_trials"] == 1 and summary["overall"]["n_success"] == 1
     assert summary["settings"]["grasp_margin"] == 0.0  # recorded commands: no margin by default

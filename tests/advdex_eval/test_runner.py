@@ -80,8 +80,17 @@ POINT_SPEED = 0.5  # m/s
 class FakeEnv:
     """A point at the origin that must come within 2 cm of a goal drawn from the trial's seed, in 1 s."""
 
-    def __init__(self, task, embodiment="dexh13", variant="default", image_size=96, control_hz=10, physics_hz=500,
-                 render=True, grasp_margin=0.0):  # fmt: skip
+    def __init__(
+        self,
+        task,
+        embodiment="dexh13",
+        variant="default",
+        image_size=96,
+        control_hz=10,
+        physics_hz=500,
+        render=True,
+        grasp_margin=0.0,
+    ):
         self.task, self.size, self.dt, self.render = task, image_size, 1.0 / control_hz, render
         self.embodiment, self.time_limit_s = FakeEmbodiment(), 1.0
 
@@ -101,8 +110,14 @@ class FakeEnv:
     def observation(self):
         state, mask = self.embodiment.to_jaas(self.pos)
         image = np.full((self.size, self.size, 3), int(self.t * 100) % 256, np.uint8) if self.render else None
-        return {"image": image, "state": state, "state_mask": mask, "native": self.pos, "instruction": "reach",
-                "time": self.t}  # fmt: skip
+        return {
+            "image": image,
+            "state": state,
+            "state_mask": mask,
+            "native": self.pos,
+            "instruction": "reach",
+            "time": self.t,
+        }
 
     def success(self):
         d = float(np.linalg.norm(self.pos - self.info["goal"]))
@@ -184,8 +199,14 @@ def plan(per_task=5, seed=0) -> list[Trial]:
     return build_plan(TASKS, per_task, lambda t: fake_protocol(t, seed))
 
 
-RUN = {"policy": "GoalPolicy", "seed": 0, "embodiment": "dexh13", "variant": "default", "trials_per_task": 5,
-       "settings": {"control_hz": 10, "replan": 2}}  # fmt: skip
+RUN = {
+    "policy": "GoalPolicy",
+    "seed": 0,
+    "embodiment": "dexh13",
+    "variant": "default",
+    "trials_per_task": 5,
+    "settings": {"control_hz": 10, "replan": 2},
+}
 
 
 def without(record: dict, *keys) -> dict:
@@ -197,9 +218,15 @@ def without(record: dict, *keys) -> dict:
 
 @pytest.mark.parametrize(
     ("k", "n", "expected"),
-    [(0, 20, (0.0, 0.16113)), (1, 20, (0.00888, 0.23613)), (10, 20, (0.29930, 0.70070)), (5, 10, (0.23659, 0.76341)),
-     (20, 20, (0.83887, 1.0)), (81, 263, (0.25529, 0.36621))],
-)  # fmt: skip
+    [
+        (0, 20, (0.0, 0.16113)),
+        (1, 20, (0.00888, 0.23613)),
+        (10, 20, (0.29930, 0.70070)),
+        (5, 10, (0.23659, 0.76341)),
+        (20, 20, (0.83887, 1.0)),
+        (81, 263, (0.25529, 0.36621)),
+    ],
+)
 def test_wilson_interval_matches_known_values(k, n, expected):
     from scipy.stats import binomtest
 
@@ -281,8 +308,14 @@ def test_a_perturbed_trial_executes_offset_commands_and_keeps_the_policy_s_own_a
     assert np.allclose(clean[-1], env.info["goal"])  # the policy's own commands: it heads for the goal
     assert 0.001 < np.abs(offsets).max() < 0.05  # the hand went elsewhere, by about the wrist's 1 cm
     again = []
-    run_trial(env, GoalPolicy(None, "0"), plan()[0], replan=4, perturb=Perturbation(1.0),
-              watch=lambda e: again.append(e.pos.copy()))  # fmt: skip
+    run_trial(
+        env,
+        GoalPolicy(None, "0"),
+        plan()[0],
+        replan=4,
+        perturb=Perturbation(1.0),
+        watch=lambda e: again.append(e.pos.copy()),
+    )
     assert np.array_equal(np.stack(again[1:]), np.stack(executed[1:]))  # seeded by the trial
 
 
@@ -320,8 +353,9 @@ def test_random_policy_is_seeded_and_stays_in_the_mask():
     chunk, out_mask = chunks[0]
     assert chunk.shape == (16, 108) and (out_mask == mask).all() and not chunk[:, ~mask].any()
     rotations = r6d_to_matrix(chunk[:, 3:9])
-    np.testing.assert_allclose(rotations @ rotations.transpose(0, 2, 1), np.broadcast_to(np.eye(3), (16, 3, 3)),
-                               atol=1e-5)  # fmt: skip
+    np.testing.assert_allclose(
+        rotations @ rotations.transpose(0, 2, 1), np.broadcast_to(np.eye(3), (16, 3, 3)), atol=1e-5
+    )
     native, _ = dexh13.from_jaas(chunk, out_mask)
     assert native.shape == (16, 38) and np.isfinite(native).all()
 
@@ -337,8 +371,9 @@ def test_replay_plays_the_task_s_episode_back_in_time(tmp_path):
         data[:, 0] = np.arange(frames) + 100 * k
         mask = np.zeros((frames, 108), bool)
         mask[:, :9] = True
-        episodes.append(Episode(jaas=data, jaas_mask=mask, native=data[:, :19], domain="dexh13", task=task,
-                                instruction="reach"))  # fmt: skip
+        episodes.append(
+            Episode(jaas=data, jaas_mask=mask, native=data[:, :19], domain="dexh13", task=task, instruction="reach")
+        )
     url = write_store(str(tmp_path / "demos.zarr"), episodes, embodiment="dexh13", fps=20.0)
     policy = ReplayPolicy(PolicyContext("dexh13", ("reach_b",), 10.0, 0), url)
     policy.reset("reach_b", "reach")
@@ -363,8 +398,19 @@ def test_replay_gives_the_recorded_commands_of_the_trial_s_own_episode(tmp_path)
         mask = np.zeros((30, 108), bool)
         mask[:, :9] = True
         origin = str(SimOrigin("reach", "default", k, 7 + k))
-        episodes.append(Episode(jaas=data, jaas_mask=mask, native=data[:, :19], domain="dexh13", task="reach",
-                                instruction="reach", action=data + 0.5, action_mask=mask, origin=origin))  # fmt: skip
+        episodes.append(
+            Episode(
+                jaas=data,
+                jaas_mask=mask,
+                native=data[:, :19],
+                domain="dexh13",
+                task="reach",
+                instruction="reach",
+                action=data + 0.5,
+                action_mask=mask,
+                origin=origin,
+            )
+        )
     url = write_store(str(tmp_path / "demos.zarr"), episodes, embodiment="dexh13", fps=10.0)
     policy = ReplayPolicy(PolicyContext("dexh13", ("reach",), 10.0, 0), url)
     policy.bind_env(type("Env", (), {"spec": TrialSpec("reach", 1, 8, "default")})())
@@ -399,8 +445,9 @@ def test_same_seed_same_trials_any_worker_count_and_merged_shards_equal_the_whol
     cfg = config(replan=2)
     runs = {}
     for name, workers in (("a", 2), ("b", 1)):
-        outcome = evaluate(trials, RUN, TASKS, cfg, tmp_path / name, workers=workers, timeout_s=30,
-                           plan_size=len(trials), quiet=True)  # fmt: skip
+        outcome = evaluate(
+            trials, RUN, TASKS, cfg, tmp_path / name, workers=workers, timeout_s=30, plan_size=len(trials), quiet=True
+        )
         runs[name] = read_results(str(outcome.path))
     (_, summary, records), (_, _, again) = runs["a"], runs["b"]
     assert [without(r, "wall_s") for r in records] == [without(r, "wall_s") for r in again]
@@ -421,8 +468,18 @@ def test_same_seed_same_trials_any_worker_count_and_merged_shards_equal_the_whol
 
     for i in range(2):
         part = trials[i::2]
-        evaluate(part, RUN, TASKS, cfg, tmp_path / f"s{i}", workers=1, timeout_s=30, plan_size=len(trials),
-                 shard=f"{i}/2", quiet=True)  # fmt: skip
+        evaluate(
+            part,
+            RUN,
+            TASKS,
+            cfg,
+            tmp_path / f"s{i}",
+            workers=1,
+            timeout_s=30,
+            plan_size=len(trials),
+            shard=f"{i}/2",
+            quiet=True,
+        )
     shard_summary = read_results(str(tmp_path / "s0"))[1]
     assert shard_summary["shard"] == "0/2" and shard_summary["n_planned"] == 5 and shard_summary["complete"]
     merged, rows, warnings = merge([str(tmp_path / "s1"), str(tmp_path / "s0")], tmp_path / "m")
@@ -435,8 +492,18 @@ def test_same_seed_same_trials_any_worker_count_and_merged_shards_equal_the_whol
     with pytest.raises(InputError, match="is in both"):
         merge([str(tmp_path / "s0"), str(tmp_path / "s0")], tmp_path / "m")
     with pytest.raises(InputError, match="not shards of one run: seed"):
-        evaluate(trials[:1], {**RUN, "seed": 1}, TASKS, cfg, tmp_path / "other", workers=1, timeout_s=30,
-                 plan_size=len(trials), shard="1/2", quiet=True)  # fmt: skip
+        evaluate(
+            trials[:1],
+            {**RUN, "seed": 1},
+            TASKS,
+            cfg,
+            tmp_path / "other",
+            workers=1,
+            timeout_s=30,
+            plan_size=len(trials),
+            shard="1/2",
+            quiet=True,
+        )
         merge([str(tmp_path / "s0"), str(tmp_path / "other")], tmp_path / "m")
     with pytest.raises(InputError, match="exists; pass --overwrite"):
         evaluate(trials, RUN, TASKS, cfg, tmp_path / "a", workers=1, timeout_s=30, plan_size=10, quiet=True)
@@ -457,8 +524,9 @@ sys.exit(130 if outcome.interrupted else 0)
 
 def _start_driver(tmp_path, out, noise):
     script = DRIVER.format(root=str(ROOT), out=str(out), noise=noise)
-    return subprocess.Popen([sys.executable, "-c", script], cwd=tmp_path, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)  # fmt: skip
+    return subprocess.Popen(
+        [sys.executable, "-c", script], cwd=tmp_path, stderr=subprocess.PIPE, text=True, start_new_session=True
+    )
 
 
 def _wait_for_records(out: Path, n: int, process) -> None:
@@ -491,8 +559,9 @@ def test_interrupted_runs_write_what_finished_and_killed_runs_leave_no_half_file
 
 def test_a_camera_that_fails_costs_the_video_not_the_trial(importable, tmp_path):
     trials = plan(per_task=2)
-    outcome = evaluate(trials, RUN, TASKS, config(video=1), tmp_path / "v", workers=1, timeout_s=30,
-                       plan_size=len(trials), quiet=True)  # fmt: skip
+    outcome = evaluate(
+        trials, RUN, TASKS, config(video=1), tmp_path / "v", workers=1, timeout_s=30, plan_size=len(trials), quiet=True
+    )
     _, summary, records = read_results(str(outcome.path))
     assert [r["status"] != "error" for r in records] == [True] * 4 and summary["overall"]["n_error"] == 0
     assert [("video_error" in r, "video" in r) for r in records] == [(True, False), (False, False)] * 2

@@ -8,9 +8,21 @@ from advdex_common.jaas import JAAS_DIM
 from advdex_common.store import Episode, write_store
 
 # a policy small enough for CPU tests: 16 px images, one layer each, narrow widths
-TINY = {"image_size": 16, "patch_size": 8, "vit_dim": 32, "vit_depth": 1, "vit_heads": 2, "fuse_depth": 1,
-        "dit_dim": 32, "dit_depth": 1, "dit_heads": 2, "horizon": 4, "disc_hidden": 32, "train_timesteps": 20,
-        "sample_steps": 4}  # fmt: skip
+TINY = {
+    "image_size": 16,
+    "patch_size": 8,
+    "vit_dim": 32,
+    "vit_depth": 1,
+    "vit_heads": 2,
+    "fuse_depth": 1,
+    "dit_dim": 32,
+    "dit_depth": 1,
+    "dit_heads": 2,
+    "horizon": 4,
+    "disc_hidden": 32,
+    "train_timesteps": 20,
+    "sample_steps": 4,
+}
 TINY_SETS = [f"--set=policy.{k}={v}" for k, v in TINY.items()]
 FAST = ["--set=train.warmup=2", "--set=train.probe_windows=32", "--workers", "0"]
 COLOURS = {"human_glove": (200, 60, 60), "human_video": (60, 200, 60), "gripper": (60, 60, 200), "dexh13": (90, 90, 90)}
@@ -26,9 +38,17 @@ def make_store(path, domain: str, episodes: int = 3, frames: int = 12, image_siz
         t = np.linspace(0, 1, frames)[:, None]
         jaas = np.sin(2 * np.pi * (t * rng.uniform(0.5, 1.5, JAAS_DIM) + rng.uniform(0, 1, JAAS_DIM))) * 0.3
         image = np.clip(np.array(COLOURS[domain]) + rng.normal(0, 20, (frames, image_size, image_size, 3)), 0, 255)
-        out.append(Episode(jaas=(jaas * mask).astype(np.float32), jaas_mask=np.broadcast_to(mask, (frames, JAAS_DIM)),
-                           native=np.zeros((frames, 7), np.float32), domain=domain, task="toy",
-                           instruction=f"move the {domain} hand", image=image.astype(np.uint8)))  # fmt: skip
+        out.append(
+            Episode(
+                jaas=(jaas * mask).astype(np.float32),
+                jaas_mask=np.broadcast_to(mask, (frames, JAAS_DIM)),
+                native=np.zeros((frames, 7), np.float32),
+                domain=domain,
+                task="toy",
+                instruction=f"move the {domain} hand",
+                image=image.astype(np.uint8),
+            )
+        )
     return write_store(str(path), out, embodiment=domain, fps=10.0)
 
 
@@ -39,8 +59,19 @@ def stores(tmp_path_factory) -> dict[str, str]:
 
 
 def tiny_args(*stores, steps: int = 4, out, extra=()) -> list[str]:
-    return [*map(str, stores), "--steps", str(steps), "--batch", "8", "--out", str(out), "--quiet", *TINY_SETS, *FAST,
-            *extra]  # fmt: skip
+    return [
+        *map(str, stores),
+        "--steps",
+        str(steps),
+        "--batch",
+        "8",
+        "--out",
+        str(out),
+        "--quiet",
+        *TINY_SETS,
+        *FAST,
+        *extra,
+    ]
 
 
 @pytest.fixture(scope="session")

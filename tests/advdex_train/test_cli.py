@@ -68,11 +68,13 @@ def test_bad_input_is_one_line_and_exit_2(bad, tmp_path, args, expected):
 
 @pytest.mark.parametrize(
     ("args", "expected"),
-    [(["--resume", "{ckpt}", "--lr", "1"], "--lr cannot be given"),
-     (["--resume", "{ckpt}", "{gripper}"], "STORE cannot be given"),
-     (["--resume", "{ckpt}", "--steps", "3"], "--steps must exceed it"),
-     (["--resume", "{tmp}"], "not a training checkpoint")],
-)  # fmt: skip
+    [
+        (["--resume", "{ckpt}", "--lr", "1"], "--lr cannot be given"),
+        (["--resume", "{ckpt}", "{gripper}"], "STORE cannot be given"),
+        (["--resume", "{ckpt}", "--steps", "3"], "--steps must exceed it"),
+        (["--resume", "{tmp}"], "not a training checkpoint"),
+    ],
+)
 def test_bad_resume(bad, args, expected):
     code, out, err = invoke(main, *[a.format(**bad) for a in args])
     assert code == 2 and err.startswith("error: ") and expected in err, err
@@ -119,14 +121,14 @@ def test_threads_set_torchs_thread_count_for_the_training_steps(monkeypatch, sto
 
 
 def test_bad_threads_are_one_line_and_exit_2(stores, tmp_path):
-    code, _, err = invoke(main, *tiny_args(stores["gripper"], out=tmp_path / "t",
-                                                            extra=["--threads", "0"]))  # fmt: skip
+    code, _, err = invoke(main, *tiny_args(stores["gripper"], out=tmp_path / "t", extra=["--threads", "0"]))
     assert code == 2 and err.strip() == "error: --threads must be a positive integer, got 0"
 
 
 def test_vitra_style_pretrains_on_human_video_only(stores, tmp_path):
-    args = tiny_args(stores["human_video"], stores["gripper"], steps=2, out=tmp_path / "v",
-                     extra=["--recipe", "vitra-style"])  # fmt: skip
+    args = tiny_args(
+        stores["human_video"], stores["gripper"], steps=2, out=tmp_path / "v", extra=["--recipe", "vitra-style"]
+    )
     code, out, err = invoke(main, *args)
     assert code == 0, err
     model = load_checkpoint(tmp_path / "v")
@@ -137,8 +139,13 @@ def test_vitra_style_pretrains_on_human_video_only(stores, tmp_path):
 
 
 def test_posttrain_from_init(stores, trained, tmp_path):
-    args = tiny_args(stores["dexh13"], stores["human_glove"], steps=2, out=tmp_path / "post",
-                     extra=["--stage", "posttrain", "--init", trained])  # fmt: skip
+    args = tiny_args(
+        stores["dexh13"],
+        stores["human_glove"],
+        steps=2,
+        out=tmp_path / "post",
+        extra=["--stage", "posttrain", "--init", trained],
+    )
     code, out, err = invoke(main, *args)
     assert code == 0, err
     model, source = load_checkpoint(tmp_path / "post"), load_checkpoint(trained)
@@ -148,9 +155,21 @@ def test_posttrain_from_init(stores, trained, tmp_path):
 
 
 def test_features_and_tsne(stores, trained, tmp_path):
-    code, out, err = invoke(main, "features", "--ckpt", trained, stores["human_glove"],
-                              stores["gripper"], stores["dexh13"], "--out", tmp_path / "f.npz", "--per-store", "20",
-                              "--device", "cpu")  # fmt: skip
+    code, out, err = invoke(
+        main,
+        "features",
+        "--ckpt",
+        trained,
+        stores["human_glove"],
+        stores["gripper"],
+        stores["dexh13"],
+        "--out",
+        tmp_path / "f.npz",
+        "--per-store",
+        "20",
+        "--device",
+        "cpu",
+    )
     assert code == 0, err
     assert out.strip() == str(tmp_path / "f.npz")
     with np.load(tmp_path / "f.npz", allow_pickle=False) as f:
@@ -162,8 +181,7 @@ def test_features_and_tsne(stores, trained, tmp_path):
     assert "silhouette" in err and "held-out probe balanced accuracy" in err
     quiet = invoke(main, "tsne", tmp_path / "f.npz", "--out", tmp_path / "t.png", "--overwrite", "--quiet")
     assert tuple(quiet) == (0, out, "")
-    code, out, _ = invoke(main, "tsne", tmp_path / "f.npz", "--out", tmp_path / "t.png",
-                            "--overwrite", "--json")  # fmt: skip
+    code, out, _ = invoke(main, "tsne", tmp_path / "f.npz", "--out", tmp_path / "t.png", "--overwrite", "--json")
     summary = json.loads(out)
     assert -1 <= summary["silhouette"] <= 1 and summary["points"] == 60
     assert summary["probe_balanced_accuracy"] > summary["probe_chance"]  # tinted images: domains are visible

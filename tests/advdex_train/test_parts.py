@@ -34,7 +34,9 @@ def test_mix_parsing():
         with pytest.raises(InputError, match="positive number"):
             MixtureEntry.parse(bad)
     assert parse_sets(["policy.dit_depth=2", "train.augment=false", "policy.backbone=hf:/m"]) == {
-        "policy": {"dit_depth": 2, "backbone": "hf:/m"}, "train": {"augment": False}}  # fmt: skip
+        "policy": {"dit_depth": 2, "backbone": "hf:/m"},
+        "train": {"augment": False},
+    }
     with pytest.raises(InputError, match="unknown train setting"):
         TrainConfig.from_dict({"stepz": 3})
 
@@ -81,13 +83,16 @@ def test_stats_cover_only_training_episodes(stores):
 
     mixture = mixture_of(stores, {"human_glove": 1, "gripper": 1})
     rows = [(s.store, s.store.episode_slice(int(e))) for s in mixture.sources for e in s.train]
-    exact = masked_stats(np.concatenate([store.load("jaas")[r] for store, r in rows]),
-                         np.concatenate([store.load("jaas_mask")[r] for store, r in rows]))  # fmt: skip
+    exact = masked_stats(
+        np.concatenate([store.load("jaas")[r] for store, r in rows]),
+        np.concatenate([store.load("jaas_mask")[r] for store, r in rows]),
+    )
     assert mixture.stats["count"] == exact["count"]
     observed = [j for j, c in enumerate(exact["count"]) if c]
     for key in ("mean", "std", "min", "max"):
-        np.testing.assert_allclose([mixture.stats[key][j] for j in observed], [exact[key][j] for j in observed],
-                                   atol=1e-6, err_msg=key)  # fmt: skip
+        np.testing.assert_allclose(
+            [mixture.stats[key][j] for j in observed], [exact[key][j] for j in observed], atol=1e-6, err_msg=key
+        )
 
 
 def test_prepare_resizes_and_augments_deterministically():
@@ -132,12 +137,17 @@ def test_fsspec_store_url(tmp_path):
 
 @pytest.mark.parametrize(
     ("local", "omp", "expected"),
-    [(None, None, 8),  # one process: all the cores it may use
-     ("3", None, 2),  # torchrun, 3 processes on this machine: a third each
-     ("3", "1", 2),  # torchrun's own OMP_NUM_THREADS=1 counts as unset
-     ("3", "4", 4), (None, "1", 1),  # one the user set is honoured
-     (None, "4,2", 8), (None, "0", 8), ("16", None, 1)],  # not a count: unset; at least 1
-)  # fmt: skip
+    [
+        (None, None, 8),  # one process: all the cores it may use
+        ("3", None, 2),  # torchrun, 3 processes on this machine: a third each
+        ("3", "1", 2),  # torchrun's own OMP_NUM_THREADS=1 counts as unset
+        ("3", "4", 4),
+        (None, "1", 1),  # one the user set is honoured
+        (None, "4,2", 8),
+        (None, "0", 8),
+        ("16", None, 1),
+    ],  # not a count: unset; at least 1
+)
 def test_a_training_process_takes_its_share_of_the_cores(monkeypatch, local, omp, expected):
     monkeypatch.setattr(threads, "usable_cores", lambda: 8)
     for name, value in (("LOCAL_WORLD_SIZE", local), ("OMP_NUM_THREADS", omp)):

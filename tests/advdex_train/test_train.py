@@ -29,8 +29,13 @@ def tiny_run(stores, out, steps=4, **train) -> loop.Run:
 
 def predictions(model, mixture) -> torch.Tensor:
     batch = read_windows(mixture, draw(mixture, 6, np.random.default_rng(0)), model.config.image_size)
-    return model.sample(batch["image"], batch["instruction"], batch["state"], batch["state_mask"],
-                        generator=torch.Generator().manual_seed(0))  # fmt: skip
+    return model.sample(
+        batch["image"],
+        batch["instruction"],
+        batch["state"],
+        batch["state_mask"],
+        generator=torch.Generator().manual_seed(0),
+    )
 
 
 def test_checkpoint_reproduces_the_trained_model(stores, tmp_path):
@@ -39,8 +44,9 @@ def test_checkpoint_reproduces_the_trained_model(stores, tmp_path):
     assert outcome.step == 4 and not outcome.interrupted
     live = load_checkpoint(outcome.checkpoint, use_ema=False)
     trainer.model.eval()
-    torch.testing.assert_close(predictions(live, trainer.mixture), predictions(trainer.model, trainer.mixture),
-                               rtol=0, atol=0)  # fmt: skip
+    torch.testing.assert_close(
+        predictions(live, trainer.mixture), predictions(trainer.model, trainer.mixture), rtol=0, atol=0
+    )
     ema = load_checkpoint(outcome.checkpoint, use_ema=True)
     for key, value in ema.state_dict().items():
         torch.testing.assert_close(value, trainer.ema.state[key], rtol=0, atol=0)
@@ -54,8 +60,9 @@ def test_checkpoint_reproduces_the_trained_model(stores, tmp_path):
 
 def test_resume_after_interrupt_is_exact(monkeypatch, stores, tmp_path):
     args = ["--set=train.deterministic=true", "--save-every", "100", "--log-every", "1", "--eval-every", "3"]
-    code, out, _ = invoke(main, *tiny_args(stores["human_glove"], stores["gripper"], steps=6,
-                                                            out=tmp_path / "straight", extra=args))  # fmt: skip
+    code, out, _ = invoke(
+        main, *tiny_args(stores["human_glove"], stores["gripper"], steps=6, out=tmp_path / "straight", extra=args)
+    )
     assert code == 0 and out.strip() == str(tmp_path / "straight")
 
     real_step = loop.Trainer._train_step
@@ -66,8 +73,9 @@ def test_resume_after_interrupt_is_exact(monkeypatch, stores, tmp_path):
         return real_step(self, step, batch)
 
     monkeypatch.setattr(loop.Trainer, "_train_step", interrupted_at_3)
-    code, out, _ = invoke(main, *tiny_args(stores["human_glove"], stores["gripper"], steps=6,
-                                                            out=tmp_path / "halves", extra=args))  # fmt: skip
+    code, out, _ = invoke(
+        main, *tiny_args(stores["human_glove"], stores["gripper"], steps=6, out=tmp_path / "halves", extra=args)
+    )
     assert code == 130 and out == ""
     assert json.loads((tmp_path / "halves" / "training_state" / "state.json").read_text())["step"] == 3
     monkeypatch.setattr(loop.Trainer, "_train_step", real_step)
@@ -111,8 +119,15 @@ def test_nan_stops_and_keeps_the_last_good_checkpoint(monkeypatch, stores, tmp_p
 def _ddp_worker(rank: int, port: int, stores: dict, out: str, dump: str) -> None:
     from safetensors.torch import save_file
 
-    os.environ.update({"MASTER_ADDR": "127.0.0.1", "MASTER_PORT": str(port), "RANK": str(rank), "WORLD_SIZE": "2",
-                       "LOCAL_RANK": str(rank)})  # fmt: skip
+    os.environ.update(
+        {
+            "MASTER_ADDR": "127.0.0.1",
+            "MASTER_PORT": str(port),
+            "RANK": str(rank),
+            "WORLD_SIZE": "2",
+            "LOCAL_RANK": str(rank),
+        }
+    )
     torch.set_num_threads(1)
     info = loop.distributed.setup("cpu")
     try:
@@ -142,8 +157,14 @@ def test_batches_depend_only_on_seed_rank_and_step(stores, tmp_path, workers):
     from advdex_train.data import StepBatches, loader
     from advdex_train.mixture import open_mixture
 
-    mixture = open_mixture([MixtureEntry(stores[d]) for d in ("human_glove", "dexh13")], horizon=4, val_fraction=0.3,
-                           seed=0, keep_domain=lambda _: True, needs_images=True)  # fmt: skip
+    mixture = open_mixture(
+        [MixtureEntry(stores[d]) for d in ("human_glove", "dexh13")],
+        horizon=4,
+        val_fraction=0.3,
+        seed=0,
+        keep_domain=lambda _: True,
+        needs_images=True,
+    )
     batches = StepBatches(mixture, batch=8, image_size=16, seed=3, rank=0, augment=True)
     got = list(loader(batches, 2, 5, workers))
     for k, batch in zip(range(2, 5), got, strict=True):

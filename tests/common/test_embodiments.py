@@ -25,7 +25,9 @@ def assert_same_native(back, native, width):
     back, native = back.reshape(len(back), 2, width), native.reshape(len(native), 2, width)
     np.testing.assert_allclose(
         Rotation.from_rotvec(back[..., 3:6].reshape(-1, 3)).as_matrix(),
-        Rotation.from_rotvec(native[..., 3:6].reshape(-1, 3)).as_matrix(), atol=2e-6)  # fmt: skip
+        Rotation.from_rotvec(native[..., 3:6].reshape(-1, 3)).as_matrix(),
+        atol=2e-6,
+    )
     np.testing.assert_allclose(back[..., :3], native[..., :3], atol=2e-6)
     np.testing.assert_allclose(back[..., 6:], native[..., 6:], atol=2e-5)
 
@@ -43,8 +45,12 @@ hand_sets = st.sampled_from([("right",), ("left",), ("right", "left")])
 
 
 @settings(max_examples=40, deadline=None)
-@given(transl=arrays(np.float64, (4, 3), elements=finite), orient=axis_angles(4),
-       pose=arrays(np.float64, (4, 45), elements=st.floats(-1.0, 1.0)), hands=hand_sets)  # fmt: skip
+@given(
+    transl=arrays(np.float64, (4, 3), elements=finite),
+    orient=axis_angles(4),
+    pose=arrays(np.float64, (4, 45), elements=st.floats(-1.0, 1.0)),
+    hands=hand_sets,
+)
 def test_mano_round_trip(transl, orient, pose, hands):
     mano = get_embodiment("mano")
     native = pair(np.concatenate([transl, orient, pose], axis=1), hands)
@@ -82,8 +88,12 @@ def test_mano_euler_slots_match_scipy():
 @given(data=st.data(), hands=hand_sets)
 def test_robot_round_trip_within_limits(name, data, hands):
     hand = get_embodiment(name)
-    q = np.column_stack([data.draw(arrays(np.float64, 3, elements=st.floats(lo, hi))) for lo, hi in
-                         zip(hand.lower, hand.upper, strict=True)])  # fmt: skip
+    q = np.column_stack(
+        [
+            data.draw(arrays(np.float64, 3, elements=st.floats(lo, hi)))
+            for lo, hi in zip(hand.lower, hand.upper, strict=True)
+        ]
+    )
     wrist = np.concatenate([data.draw(arrays(np.float64, (3, 3), elements=finite)), data.draw(axis_angles(3))], 1)
     native = pair(np.concatenate([wrist, q], axis=1), hands)
     vector, mask = hand.to_jaas(native, hands)

@@ -24,8 +24,19 @@ def episodes(lengths, commanded: bool):
         mask = np.zeros((n, 108), bool)
         mask[:, 0] = True
         action = jaas + np.float32(0.5) if commanded else None
-        out.append(Episode(jaas, mask, jaas[:, :5].copy(), "d", "t", "i", action=action,
-                           action_mask=mask.copy() if commanded else None, origin=f"file{e}.npz"))  # fmt: skip
+        out.append(
+            Episode(
+                jaas,
+                mask,
+                jaas[:, :5].copy(),
+                "d",
+                "t",
+                "i",
+                action=action,
+                action_mask=mask.copy() if commanded else None,
+                origin=f"file{e}.npz",
+            )
+        )
     return out
 
 
@@ -91,8 +102,12 @@ def test_a_store_with_data_action_but_no_mask_is_refused(tmp_path):
         open_store(url)
 
 
-@given(st.text(st.characters(blacklist_characters=",="), min_size=1), st.sampled_from(["default", "unseen_env"]),
-       st.integers(0, 3), st.integers(0, 2**64 - 1))  # fmt: skip
+@given(
+    st.text(st.characters(blacklist_characters=",="), min_size=1),
+    st.sampled_from(["default", "unseen_env"]),
+    st.integers(0, 3),
+    st.integers(0, 2**64 - 1),
+)
 def test_a_sim_origin_survives_its_text(task, variant, region, seed):
     origin = SimOrigin(task, variant, region, seed)
     assert SimOrigin.parse(str(origin)) == origin

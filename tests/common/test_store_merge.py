@@ -24,7 +24,7 @@ def episodes(rng, lengths, d, image=True, tactile=False):
             instruction=f"pick {i}",
             image=rng.integers(0, 256, (n, 4, 4, 3), dtype=np.uint8) if image else None,
             tactile=np.ones((n, 2), np.float32) if tactile else None,
-        )  # fmt: skip
+        )
         for i, n in enumerate(lengths)
     ]
 

@@ -20,12 +20,14 @@ def make_episode(rng, n, *, d=19, image=(8, 6), tactile=None, points=None, pose=
         jaas=rng.standard_normal((n, 108)).astype(np.float32),
         jaas_mask=rng.random((n, 108)) < 0.6,
         native=rng.standard_normal((n, d)).astype(np.float32),
-        domain="dexh13", task=task, instruction=f"{task} the cup",
+        domain="dexh13",
+        task=task,
+        instruction=f"{task} the cup",
         image=rng.integers(0, 256, (n, *image, 3), dtype=np.uint8) if image else None,
         tactile=rng.random((n, tactile), dtype=np.float32) if tactile else None,
         object_points=rng.standard_normal((points, 3)).astype(np.float32) if points else None,
         object_pose=rng.standard_normal((n, 7)).astype(np.float32) if pose else None,
-    )  # fmt: skip
+    )
 
 
 def assert_same_episode(got: Episode, want: Episode) -> None:
@@ -45,8 +47,15 @@ def leftovers(folder) -> list[str]:
 def test_round_trip_with_every_optional_array(tmp_path):
     rng = np.random.default_rng(0)
     episodes = [make_episode(rng, n, tactile=4, points=32, pose=True, task=f"t{i}") for i, n in enumerate((7, 1, 40))]
-    url = write_store(str(tmp_path / "a.zarr"), episodes, embodiment="dexh13", fps=15, frame="camera",
-                      provenance={"tool": "jaas-map", "inputs": ["x.npz"]}, image_chunk_frames=4)  # fmt: skip
+    url = write_store(
+        str(tmp_path / "a.zarr"),
+        episodes,
+        embodiment="dexh13",
+        fps=15,
+        frame="camera",
+        provenance={"tool": "jaas-map", "inputs": ["x.npz"]},
+        image_chunk_frames=4,
+    )
     store = open_store(url)
     assert (store.n_episodes, store.n_frames) == (3, 48)
     np.testing.assert_array_equal(store.episode_ends, [7, 8, 48])

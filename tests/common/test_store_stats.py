@@ -60,8 +60,13 @@ def test_matches_numpy_with_partial_and_empty_dimensions():
 
 
 @settings(max_examples=60, deadline=None)
-@given(st.integers(1, 40).flatmap(lambda n: st.tuples(
-    arrays(np.float32, (n, 3), elements=st.floats(-1e3, 1e3, width=32)), arrays(np.bool_, (n, 3)))))  # fmt: skip
+@given(
+    st.integers(1, 40).flatmap(
+        lambda n: st.tuples(
+            arrays(np.float32, (n, 3), elements=st.floats(-1e3, 1e3, width=32)), arrays(np.bool_, (n, 3))
+        )
+    )
+)
 def test_matches_numpy_on_random_arrays(data):
     x, mask = data
     assert_matches(masked_stats(x, mask), reference(x, mask))

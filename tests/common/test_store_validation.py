@@ -22,7 +22,7 @@ def store_url(tmp_path) -> str:
             task="pick",
             instruction="pick",
             image=rng.integers(0, 256, (n, 4, 4, 3), dtype=np.uint8),
-        )  # fmt: skip
+        )
         for n in (3, 5)
     ]
     return write_store(str(tmp_path / "s.zarr"), episodes, embodiment="dexh13", fps=10)

@@ -24,16 +24,27 @@ def coded_episodes(lengths, tactile=False):
         mask = np.zeros((n, 108), bool)
         mask[:, 0] = f % 2 == 0
         image = np.broadcast_to(((e + f) % 256).astype(np.uint8)[:, None, None, None], (n, 4, 4, 3))
-        episodes.append(Episode(jaas, mask, jaas[:, :5].copy(), f"d{e % 2}", f"task{e}", f"do {e}", image=image,
-                                tactile=jaas[:, :2].copy() if tactile else None))  # fmt: skip
+        episodes.append(
+            Episode(
+                jaas,
+                mask,
+                jaas[:, :5].copy(),
+                f"d{e % 2}",
+                f"task{e}",
+                f"do {e}",
+                image=image,
+                tactile=jaas[:, :2].copy() if tactile else None,
+            )
+        )
     return episodes
 
 
 @pytest.fixture(scope="module")
 def store(tmp_path_factory):
     url = str(tmp_path_factory.mktemp("w") / "s.zarr")
-    return open_store(write_store(url, coded_episodes([5, 1, 40, 3], tactile=True), embodiment="mano", fps=30,
-                                  image_chunk_frames=4))  # fmt: skip
+    return open_store(
+        write_store(url, coded_episodes([5, 1, 40, 3], tactile=True), embodiment="mano", fps=30, image_chunk_frames=4)
+    )
 
 
 def test_start_middle_end_of_an_episode(store):
@@ -59,7 +70,12 @@ def test_start_middle_end_of_an_episode(store):
     assert item["image"].shape == (4, 4, 3) and item["image"].dtype == np.uint8 and item["image"][0, 0, 0] == 9
     np.testing.assert_array_equal(item["tactile"], [2007, 0])
     assert (item["episode"], item["frame"], item["task"], item["domain"], item["instruction"]) == (
-        2, 7, "task2", "d0", "do 2")  # fmt: skip
+        2,
+        7,
+        "task2",
+        "d0",
+        "do 2",
+    )
 
 
 @settings(max_examples=40, deadline=None)

@@ -10,8 +10,14 @@ from hand_metrics import evaluate, from_arrays, load
 from hand_metrics.metrics import COMPARED
 
 POSITION_AND_ANGLE_ERRORS = (
-    "mpjpe_mm", "mpjpe_ra_mm", "pa_mpjpe_mm", "mwte_mm", "mwte_step1_mm", "mpjpe_kp_mean_mm", "joint_angle_err_rad",
-)  # fmt: skip
+    "mpjpe_mm",
+    "mpjpe_ra_mm",
+    "pa_mpjpe_mm",
+    "mwte_mm",
+    "mwte_step1_mm",
+    "mpjpe_kp_mean_mm",
+    "joint_angle_err_rad",
+)
 WRISTS_X = np.isin(np.arange(108), [jaas.index_of("right.wrist.t.x"), jaas.index_of("left.wrist.t.x")])
 
 

@@ -39,8 +39,13 @@ def test_a_command_of_the_wrong_width_is_refused(tmp_path):
 
 
 def test_a_simulated_demo_records_its_initial_state(tmp_path):
-    write_episode(tmp_path / "a.npz", task="push_cube", variant="unseen_env", region=np.array(2),
-                  episode_seed=np.array(2**40 + 1, np.int64))  # fmt: skip
+    write_episode(
+        tmp_path / "a.npz",
+        task="push_cube",
+        variant="unseen_env",
+        region=np.array(2),
+        episode_seed=np.array(2**40 + 1, np.int64),
+    )
     store = open_store(convert([str(tmp_path / "a.npz")], str(tmp_path / "a.zarr"), ConvertOptions("dexh13")))
     assert store.origins == [f"advdex-eval:task=push_cube,variant=unseen_env,region=2,seed={2**40 + 1}"]
     assert not store.has_actions

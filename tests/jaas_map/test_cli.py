@@ -48,8 +48,9 @@ def test_store_contents_match_the_mapping(tmp_path):
     from advdex_common.embodiments import get_embodiment
 
     paths = jaas_map("example", "dexh13", "--out", tmp_path / "ex", "-n", "1", "--frames", "10").split()
-    out = jaas_map("--from", "dexh13", paths[0], "--domain", "dexh13_teleop", "--task", "t", "--instruction", "do it",
-                   "--fps", "5").strip()  # fmt: skip
+    out = jaas_map(
+        "--from", "dexh13", paths[0], "--domain", "dexh13_teleop", "--task", "t", "--instruction", "do it", "--fps", "5"
+    ).strip()
     store = open_store(out)
     qpos = np.load(paths[0])["qpos"]
     expected, mask = get_embodiment("dexh13").to_jaas(np.concatenate([qpos, np.zeros_like(qpos)], 1), ("right",))
@@ -88,8 +89,14 @@ def test_two_hand_mano(tmp_path, mano_episode):
 
 
 def test_arctic_style_aliases(tmp_path, mano_episode):
-    np.savez(tmp_path / "a.npz", rot=mano_episode["global_orient"], pose=mano_episode["hand_pose"],
-             trans=mano_episode["transl"], shape=np.zeros(10), fps=np.array(30.0))  # fmt: skip
+    np.savez(
+        tmp_path / "a.npz",
+        rot=mano_episode["global_orient"],
+        pose=mano_episode["hand_pose"],
+        trans=mano_episode["transl"],
+        shape=np.zeros(10),
+        fps=np.array(30.0),
+    )
     jaas_map("--from", "mano", tmp_path / "a.npz", "--out", tmp_path / "a.zarr")
     full = np.concatenate([mano_episode["global_orient"], mano_episode["hand_pose"]], 1)
     np.savez(tmp_path / "h.npz", poseCoeff=full, handTrans=mano_episode["transl"], fps=np.array(30.0))

@@ -138,12 +138,20 @@ def test_sigkill_leaves_no_partial_store(tmp_path):
     frames = 20000
     rng = np.random.default_rng(0)
     for k in range(60):
-        write(tmp_path / f"ep{k:03d}.npz", global_orient=rng.normal(size=(frames, 3)) * 0.1,
-              hand_pose=rng.normal(size=(frames, 45)) * 0.1, transl=rng.normal(size=(frames, 3)) * 0.1,
-              fps=np.array(30.0))  # fmt: skip
+        write(
+            tmp_path / f"ep{k:03d}.npz",
+            global_orient=rng.normal(size=(frames, 3)) * 0.1,
+            hand_pose=rng.normal(size=(frames, 45)) * 0.1,
+            transl=rng.normal(size=(frames, 3)) * 0.1,
+            fps=np.array(30.0),
+        )
     out = tmp_path / "big.zarr"
-    proc = subprocess.Popen(["jaas-map", "--from", "mano", str(tmp_path), "--out", str(out)], cwd=tmp_path,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)  # fmt: skip
+    proc = subprocess.Popen(
+        ["jaas-map", "--from", "mano", str(tmp_path), "--out", str(out)],
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
     deadline = time.time() + 60
     while time.time() < deadline and not any(p.name.startswith(".big.zarr") for p in tmp_path.iterdir()):
         time.sleep(0.05)  # wait until the writer has started its temporary store

@@ -31,8 +31,11 @@ def mano_keypoints(episode: dict, side: str) -> np.ndarray:
 def test_keypoints_of_a_mano_store_are_the_mano_joints_and_nan_where_masked(tmp_path, mano_episode):
     right = mano_episode
     left = {**mano_episode, "hand_pose": mano_episode["hand_pose"][::-1], "transl": mano_episode["transl"] + 0.1}
-    both = {f"{s}_{k}": e[k] for s, e in (("right", right), ("left", left)) for k in ("global_orient", "hand_pose",
-                                                                                     "transl")}  # fmt: skip
+    both = {
+        f"{s}_{k}": e[k]
+        for s, e in (("right", right), ("left", left))
+        for k in ("global_orient", "hand_pose", "transl")
+    }
     valid = np.ones(12, bool)
     valid[3] = False
     np.savez(tmp_path / "two.npz", **both, left_valid=valid, fps=np.array(30.0))
@@ -48,8 +51,11 @@ def test_the_commands_write_keypoints_and_a_v2_replay_buffer(tmp_path, mano_epis
     np.savez(tmp_path / "a.npz", **mano_episode)
     np.savez(tmp_path / "b.npz", **{**mano_episode, "instruction": "öffne die Dose"})
     paths = [str(tmp_path / name) for name in ("a.npz", "b.npz", "s.zarr", "k.npz", "dp.zarr")]
-    for args in (["convert", "--from", "mano", *paths[:2], "--out", paths[2]], ["keypoints", "--out", paths[3]],
-                 ["export", paths[2], "--format", "diffusion_policy", "--out", paths[4]]):  # fmt: skip
+    for args in (
+        ["convert", "--from", "mano", *paths[:2], "--out", paths[2]],
+        ["keypoints", "--out", paths[3]],
+        ["export", paths[2], "--format", "diffusion_policy", "--out", paths[4]],
+    ):
         result = invoke(main, *args, stdin=paths[2] + "\n")  # keypoints reads the store's path on stdin
         assert result.code == 0, result.stderr
     assert invoke(main, "export", paths[2], "--format", "lerobot2", "--out", paths[4]).code == 2

@@ -23,11 +23,15 @@ def make_dataset(root, episodes=(5, 7), quat_norm=1.0):
     rng = np.random.default_rng(0)
     (root / "meta").mkdir(parents=True)
     (root / "data" / "chunk-000").mkdir(parents=True)
-    info = {"codebase_version": "v3.0", "fps": 15,
-            "features": {"observation.state": {"dtype": "float32", "shape": [8], "names": STATE_NAMES}}}  # fmt: skip
+    info = {
+        "codebase_version": "v3.0",
+        "fps": 15,
+        "features": {"observation.state": {"dtype": "float32", "shape": [8], "names": STATE_NAMES}},
+    }
     (root / "meta" / "info.json").write_text(json.dumps(info))
-    pq.write_table(pa.table({"task_index": [0, 1], "task": ["push the cube", "open the drawer"]}),
-                   root / "meta" / "tasks.parquet")  # fmt: skip
+    pq.write_table(
+        pa.table({"task_index": [0, 1], "task": ["push the cube", "open the drawer"]}), root / "meta" / "tasks.parquet"
+    )
     rows, states = {"episode_index": [], "frame_index": [], "task_index": [], "observation.state": []}, []
     for e, length in enumerate(episodes):
         quat = Rotation.random(length, random_state=e).as_quat() * quat_norm

@@ -42,13 +42,23 @@ def hand_fk(shoulder: np.ndarray, elbow: np.ndarray) -> tuple[np.ndarray, np.nda
 def arm_dataset(root: Path, degrees: np.ndarray) -> None:
     (root / "meta").mkdir(parents=True)
     (root / "data" / "chunk-000").mkdir(parents=True)
-    info = {"codebase_version": "v3.0", "fps": 30,
-            "features": {"observation.state": {"dtype": "float32", "shape": [3], "names": NAMES}}}  # fmt: skip
+    info = {
+        "codebase_version": "v3.0",
+        "fps": 30,
+        "features": {"observation.state": {"dtype": "float32", "shape": [3], "names": NAMES}},
+    }
     (root / "meta" / "info.json").write_text(json.dumps(info))
     frames = len(degrees)
-    pq.write_table(pa.table({"episode_index": [0] * frames, "frame_index": list(range(frames)),
-                             "observation.state": degrees.astype(np.float32).tolist()}),
-                   root / "data" / "chunk-000" / "file-000.parquet")  # fmt: skip
+    pq.write_table(
+        pa.table(
+            {
+                "episode_index": [0] * frames,
+                "frame_index": list(range(frames)),
+                "observation.state": degrees.astype(np.float32).tolist(),
+            }
+        ),
+        root / "data" / "chunk-000" / "file-000.parquet",
+    )
 
 
 @pytest.fixture
@@ -75,16 +85,29 @@ def test_joint_angles_become_the_wrist_pose_by_forward_kinematics(arm):
     [
         (MAPPING, (), "arm_joints need --urdf"),
         (MAPPING, ("--ee-link", "gripper"), "no link 'gripper' for --ee-link; the links are base, upper_arm"),
-        (MAPPING.replace("elbow: elbow", "wrist_roll: elbow"), ("--ee-link", "tool"),
-         "has joints shoulder, elbow; unknown ['wrist_roll'], not mapped ['elbow']"),
+        (
+            MAPPING.replace("elbow: elbow", "wrist_roll: elbow"),
+            ("--ee-link", "tool"),
+            "has joints shoulder, elbow; unknown ['wrist_roll'], not mapped ['elbow']",
+        ),
         (MAPPING, ("--ee-link", "tool", "--urdf", "missing.urdf"), "missing.urdf: cannot read the URDF"),
     ],
-)  # fmt: skip
+)
 def test_arm_mapping_errors(arm, mapping, args, message):
     tmp_path, _ = arm
     (tmp_path / "map.yaml").write_text(mapping)
     urdf = () if not args or "--urdf" in args else ("--urdf", URDF)
-    result = invoke(main, "--from", "lerobot", "--mapping", tmp_path / "map.yaml", tmp_path / "arm",
-                    "--out", tmp_path / "s.zarr", *urdf, *args)  # fmt: skip
+    result = invoke(
+        main,
+        "--from",
+        "lerobot",
+        "--mapping",
+        tmp_path / "map.yaml",
+        tmp_path / "arm",
+        "--out",
+        tmp_path / "s.zarr",
+        *urdf,
+        *args,
+    )
     assert result.one_line_error and message in result.stderr, result.stderr
     assert not (tmp_path / "s.zarr").exists()

@@ -74,8 +74,9 @@ def test_several_cameras_need_camera(tmp_path, mapping):
     result = invoke(main, "--from", "lerobot", "--mapping", mapping, FIXTURE, "--out", tmp_path / "s.zarr")
     assert result.one_line_error, result.stderr
     assert "observation.images.top, observation.images.wrist" in result.stderr and "--camera" in result.stderr
-    result = invoke(main, "--from", "lerobot", "--mapping", mapping, FIXTURE, "--out", tmp_path / "s.zarr",
-                    "--camera", "side")  # fmt: skip
+    result = invoke(
+        main, "--from", "lerobot", "--mapping", mapping, FIXTURE, "--out", tmp_path / "s.zarr", "--camera", "side"
+    )
     assert result.one_line_error and "no camera feature 'side'" in result.stderr
     assert not (tmp_path / "s.zarr").exists()
 
@@ -94,8 +95,9 @@ def test_unreadable_image_bytes_are_exit_2(tmp_path, mapping):
     cells[2] = {"bytes": cells[2]["bytes"][:40], "path": cells[2]["path"]}  # a truncated PNG
     column = table.schema.get_field_index("observation.images.wrist")
     pq.write_table(table.set_column(column, "observation.images.wrist", pa.array(cells)), data)
-    result = invoke(main, "--from", "lerobot", "--mapping", mapping, dataset, "--out", tmp_path / "s.zarr",
-                    "--camera", "wrist")  # fmt: skip
+    result = invoke(
+        main, "--from", "lerobot", "--mapping", mapping, dataset, "--out", tmp_path / "s.zarr", "--camera", "wrist"
+    )
     assert result.one_line_error, result.stderr
     assert "observation.images.wrist of episode 0 frame 2: not a decodable image" in result.stderr
     assert not (tmp_path / "s.zarr").exists()
@@ -109,8 +111,9 @@ def test_unreadable_video_is_exit_2(tmp_path, mapping, damage, message):
         video.unlink()
     else:
         video.write_bytes(b"not an mp4 at all" * 10)
-    result = invoke(main, "--from", "lerobot", "--mapping", mapping, dataset, "--out", tmp_path / "s.zarr",
-                    "--camera", "top")  # fmt: skip
+    result = invoke(
+        main, "--from", "lerobot", "--mapping", mapping, dataset, "--out", tmp_path / "s.zarr", "--camera", "top"
+    )
     assert result.one_line_error and message in result.stderr, result.stderr
     assert not (tmp_path / "s.zarr").exists()
 

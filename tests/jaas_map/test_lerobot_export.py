@@ -73,8 +73,18 @@ def test_round_trip_through_our_reader(exported, tmp_path):
 def test_actions_of_an_export_are_jaas_not_the_native_layout(exported, tmp_path):
     _, root = exported
     (tmp_path / "export.yaml").write_text(EXPORT_MAPPING)
-    result = invoke(main, "--from", "lerobot", "--mapping", tmp_path / "export.yaml", root,
-                    "--out", tmp_path / "back.zarr", "--actions", "action")  # fmt: skip
+    result = invoke(
+        main,
+        "--from",
+        "lerobot",
+        "--mapping",
+        tmp_path / "export.yaml",
+        root,
+        "--out",
+        tmp_path / "back.zarr",
+        "--actions",
+        "action",
+    )
     assert result.one_line_error and "needs 'action' in the layout of 'observation.native'" in result.stderr
 
 

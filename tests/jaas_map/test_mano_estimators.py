@@ -70,8 +70,9 @@ def test_axis_angle_and_matrices_give_the_same_store(quats, orient_form):
     orient_matrices = matrices[:, :1] if orient_form == "batched" else matrices[:, 0]  # HaMeR: (T, 1, 3, 3)
     with tempfile.TemporaryDirectory() as folder:
         folder = Path(folder)
-        a = convert_in(folder, "aa", global_orient=rotvec[:, 0], hand_pose=rotvec[:, 1:].reshape(FRAMES, 45),
-                       transl=transl)  # fmt: skip
+        a = convert_in(
+            folder, "aa", global_orient=rotvec[:, 0], hand_pose=rotvec[:, 1:].reshape(FRAMES, 45), transl=transl
+        )
         m = convert_in(folder, "mat", global_orient=orient_matrices, hand_pose=matrices[:, 1:], transl=transl)
         assert_same_jaas(m.load("jaas"), a.load("jaas"))
         np.testing.assert_allclose(m.load("native"), a.load("native"), atol=1e-6)
@@ -83,8 +84,11 @@ def test_a_matrix_that_is_no_rotation_is_refused(tmp_path, mano_episode):
     pose[4, 2] *= 1.5
     refused(tmp_path, "'hand_pose' at frame 4, joint 2 is not a rotation matrix", **{**mano_episode, "hand_pose": pose})
     reflection = Rotation.from_rotvec(mano_episode["global_orient"]).as_matrix() * -1  # det -1
-    refused(tmp_path, "'global_orient' at frame 0 is not a rotation matrix (|R^T R - I| = 0, det -1.000)",
-            **{**mano_episode, "global_orient": reflection})  # fmt: skip
+    refused(
+        tmp_path,
+        "'global_orient' at frame 0 is not a rotation matrix (|R^T R - I| = 0, det -1.000)",
+        **{**mano_episode, "global_orient": reflection},
+    )
 
 
 def test_per_hand_validity_masks_each_hand_and_a_hand_never_seen_is_not_observed(tmp_path, mano_episode):
@@ -106,8 +110,11 @@ def synthetic_model(seed: int) -> dict:
     """A stand-in for a MANO model file's shape part (a real one is licensed): 40 vertices, 10 betas."""
     rng = np.random.default_rng(seed)
     regressor = rng.random((16, 40))
-    return {"v_template": rng.normal(0, 0.05, (40, 3)), "shapedirs": rng.normal(0, 0.01, (40, 3, 10)),
-            "J_regressor": regressor / regressor.sum(1, keepdims=True)}  # fmt: skip
+    return {
+        "v_template": rng.normal(0, 0.05, (40, 3)),
+        "shapedirs": rng.normal(0, 0.01, (40, 3, 10)),
+        "J_regressor": regressor / regressor.sum(1, keepdims=True),
+    }
 
 
 def expected_j0(model: dict, betas: np.ndarray) -> np.ndarray:

@@ -20,8 +20,19 @@ def model() -> AdvDexPolicy:
     x = np.random.default_rng(0).normal(size=(20, 108)).astype(np.float32)
     mask = np.zeros((20, 108), bool)
     mask[:, :54] = True
-    config = PolicyConfig(image_size=16, patch_size=8, vit_dim=32, vit_depth=1, vit_heads=2, horizon=4, dit_dim=32,
-                          dit_depth=1, dit_heads=2, disc_hidden=16, n_domains=3)  # fmt: skip
+    config = PolicyConfig(
+        image_size=16,
+        patch_size=8,
+        vit_dim=32,
+        vit_depth=1,
+        vit_heads=2,
+        horizon=4,
+        dit_dim=32,
+        dit_depth=1,
+        dit_heads=2,
+        disc_hidden=16,
+        n_domains=3,
+    )
     return AdvDexPolicy(config, synthetic_policy_stats(x, mask), DOMAINS)
 
 

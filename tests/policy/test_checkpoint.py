@@ -37,15 +37,26 @@ def episode(k: int, rng: np.random.Generator, frames: int = 12) -> Episode:
     mask = np.zeros((frames, 108), bool)
     mask[:, :9] = True
     image = rng.integers(0, 256, (frames, 16, 16, 3), dtype=np.uint8)
-    return Episode(jaas=jaas, jaas_mask=mask, native=jaas[:, :19].copy(), domain=DOMAINS[1 - k], task="toy",
-                   instruction=["pick up the red ball", "open the drawer"][k], image=image)  # fmt: skip
+    return Episode(
+        jaas=jaas,
+        jaas_mask=mask,
+        native=jaas[:, :19].copy(),
+        domain=DOMAINS[1 - k],
+        task="toy",
+        instruction=["pick up the red ball", "open the drawer"][k],
+        image=image,
+    )
 
 
 @pytest.fixture(scope="module")
 def windows(tmp_path_factory) -> tuple[WindowDataset, dict]:
     rng = np.random.default_rng(0)
-    url = write_store(str(tmp_path_factory.mktemp("store") / "toy.zarr"), [episode(k, rng) for k in range(2)],
-                      embodiment="dexh13", fps=10.0)  # fmt: skip
+    url = write_store(
+        str(tmp_path_factory.mktemp("store") / "toy.zarr"),
+        [episode(k, rng) for k in range(2)],
+        embodiment="dexh13",
+        fps=10.0,
+    )
     dataset = WindowDataset(url, horizon=4)
     batch = default_collate([dataset[i] for i in range(len(dataset))])
     batch["domain"] = torch.tensor([DOMAINS.index(d) for d in batch["domain"]])
@@ -151,8 +162,9 @@ def test_ema_weights_and_training_state(trained, tmp_path):
     def write_state(directory):
         (directory / "step.json").write_text('{"step": 400}')
 
-    path = save_checkpoint(tmp_path / "ckpt", model, ema_state=ema, extra_config={}, metrics_path=metrics,
-                           training_state=write_state)  # fmt: skip
+    path = save_checkpoint(
+        tmp_path / "ckpt", model, ema_state=ema, extra_config={}, metrics_path=metrics, training_state=write_state
+    )
     manifest = json.loads((path / "MANIFEST.json").read_text())["files"]
     assert "training_state/step.json" in manifest and (path / "metrics.jsonl").read_text() == metrics.read_text()
     weight = "head.final_layer.linear.weight"

@@ -100,10 +100,16 @@ def test_ddim_matches_diffusers_ddim_scheduler(prediction, clip):
     same cosine schedule, "leading" 10 of 100 steps, eta 0, abar = 1 after the last step, x0 clipped."""
     from diffusers import DDIMScheduler
 
-    scheduler = DDIMScheduler(num_train_timesteps=100, beta_schedule="squaredcos_cap_v2", clip_sample=clip > 0,
-                              clip_sample_range=clip or 1.0, set_alpha_to_one=True, steps_offset=0,
-                              prediction_type="sample" if prediction == "x0" else "epsilon",
-                              timestep_spacing="leading")  # fmt: skip
+    scheduler = DDIMScheduler(
+        num_train_timesteps=100,
+        beta_schedule="squaredcos_cap_v2",
+        clip_sample=clip > 0,
+        clip_sample_range=clip or 1.0,
+        set_alpha_to_one=True,
+        steps_offset=0,
+        prediction_type="sample" if prediction == "x0" else "epsilon",
+        timestep_spacing="leading",
+    )
     torch.testing.assert_close(scheduler.alphas_cumprod, ABAR, atol=1e-6, rtol=0)
     scheduler.set_timesteps(10)
     weights = torch.randn(3, 3, generator=torch.Generator().manual_seed(1))

@@ -14,8 +14,9 @@ from advdex_policy import AdvDexPolicy, PolicyConfig, load_checkpoint, save_chec
 
 transformers = pytest.importorskip("transformers")
 
-VISION = dict(hidden_size=32, intermediate_size=64, num_hidden_layers=1, num_attention_heads=2, image_size=32,
-              patch_size=8)  # fmt: skip
+VISION = dict(
+    hidden_size=32, intermediate_size=64, num_hidden_layers=1, num_attention_heads=2, image_size=32, patch_size=8
+)
 TEXT = dict(hidden_size=48, intermediate_size=64, num_hidden_layers=2, num_attention_heads=2, num_key_value_heads=1)
 
 
@@ -30,9 +31,12 @@ def build_llava(directory) -> None:
     tok.add_special_tokens({"additional_special_tokens": ["<image>"]})
     images = transformers.CLIPImageProcessorPil(size={"shortest_edge": 32}, crop_size={"height": 32, "width": 32})
     processor = transformers.LlavaProcessor(
-        image_processor=images, tokenizer=tok, patch_size=8, vision_feature_select_strategy="default",
+        image_processor=images,
+        tokenizer=tok,
+        patch_size=8,
+        vision_feature_select_strategy="default",
         num_additional_image_tokens=1,
-    )  # fmt: skip
+    )
     config = transformers.LlavaConfig(
         vision_config=transformers.CLIPVisionConfig(**VISION),
         text_config=transformers.LlamaConfig(**TEXT, vocab_size=len(tok), pad_token_id=tok.pad_token_id),
@@ -49,9 +53,11 @@ def build_paligemma(directory) -> None:
     tok = processor.tokenizer
     text = transformers.Gemma2Config(**TEXT, head_dim=24, vocab_size=len(tok), pad_token_id=tok.pad_token_id)
     config = transformers.PaliGemmaConfig(
-        vision_config=transformers.SiglipVisionConfig(**VISION), text_config=text,
-        image_token_id=tok.convert_tokens_to_ids("<image>"), projection_dim=48,
-    )  # fmt: skip
+        vision_config=transformers.SiglipVisionConfig(**VISION),
+        text_config=text,
+        image_token_id=tok.convert_tokens_to_ids("<image>"),
+        projection_dim=48,
+    )
     transformers.PaliGemmaForConditionalGeneration(config).save_pretrained(directory)
     processor.save_pretrained(directory)
 

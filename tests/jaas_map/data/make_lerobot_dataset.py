@@ -47,11 +47,15 @@ def expected_lerobot_frames() -> list[dict[str, np.ndarray]]:
         action = state.copy()
         action[:, 7] = np.clip(state[:, 7] - 10, 0, 80)  # the jaw is told to close past what it reached
         action[:, :3] += 0.01
-        out.append({
-            "state": state.astype(np.float32), "action": action.astype(np.float32), "task": TASKS[e % len(TASKS)],
-            "top": np.stack([_frame_image(e, t, 0) for t in range(length)]),
-            "wrist": np.stack([_frame_image(e, t, 1) for t in range(length)]),
-        })  # fmt: skip
+        out.append(
+            {
+                "state": state.astype(np.float32),
+                "action": action.astype(np.float32),
+                "task": TASKS[e % len(TASKS)],
+                "top": np.stack([_frame_image(e, t, 0) for t in range(length)]),
+                "wrist": np.stack([_frame_image(e, t, 1) for t in range(length)]),
+            }
+        )
     return out
 
 
@@ -70,9 +74,15 @@ def main(root: Path) -> None:
     dataset = LeRobotDataset.create("advdex/lerobot_fixture", fps=FPS, features=features, root=root, use_videos=True)
     for episode in expected_lerobot_frames():
         for t in range(len(episode["state"])):
-            dataset.add_frame({"observation.state": episode["state"][t], "action": episode["action"][t],
-                               "observation.images.top": episode["top"][t],
-                               "observation.images.wrist": episode["wrist"][t], "task": episode["task"]})  # fmt: skip
+            dataset.add_frame(
+                {
+                    "observation.state": episode["state"][t],
+                    "action": episode["action"][t],
+                    "observation.images.top": episode["top"][t],
+                    "observation.images.wrist": episode["wrist"][t],
+                    "task": episode["task"],
+                }
+            )
         dataset.save_episode()
     dataset.finalize()
     shutil.rmtree(root / "images", ignore_errors=True)  # lerobot's temporary PNGs of the video feature

@@ -19,23 +19,34 @@ def hand(rng: np.random.Generator, kept: list[int], side: str) -> dict:
     lost = np.asarray(kept) == 0
     orient[lost], pose[lost], joints[lost] = 0.0, 0.0, 0.0  # what a lost hand leaves: placeholders
     return {
-        "beta": rng.normal(0, 1, 10), "global_orient_worldspace": orient, "global_orient_camspace": orient,
-        "hand_pose": pose, "transl_worldspace": transl, "transl_camspace": transl, "kept_frames": kept,
-        "joints_worldspace": joints, "joints_camspace": joints,
-    }  # fmt: skip
+        "beta": rng.normal(0, 1, 10),
+        "global_orient_worldspace": orient,
+        "global_orient_camspace": orient,
+        "hand_pose": pose,
+        "transl_worldspace": transl,
+        "transl_camspace": transl,
+        "kept_frames": kept,
+        "joints_worldspace": joints,
+        "joints_camspace": joints,
+    }
 
 
 def episode() -> dict:
     rng = np.random.default_rng(20)
     return {
-        "video_name": "fixture", "video_decode_frame": list(range(10, 10 + FRAMES)), "anno_type": "right",
-        "extrinsics": np.broadcast_to(np.eye(4), (FRAMES, 4, 4)).copy(), "intrinsics": np.eye(3),
-        "avg_speed": 0.01, "total_rotvec_degree": 1.0, "total_transl_dist": 0.1,
+        "video_name": "fixture",
+        "video_decode_frame": list(range(10, 10 + FRAMES)),
+        "anno_type": "right",
+        "extrinsics": np.broadcast_to(np.eye(4), (FRAMES, 4, 4)).copy(),
+        "intrinsics": np.eye(3),
+        "avg_speed": 0.01,
+        "total_rotvec_degree": 1.0,
+        "total_transl_dist": 0.1,
         "text": {"right": [("Pick up the cup.", (0, 4))], "left": [("Hold the lid.", (1, 3))]},
         "text_rephrase": {"right": [(["Grab the cup."], (0, 4))], "left": []},
         "right": hand(rng, [1, 1, 0, 1, 1], "right"),
         "left": hand(rng, [0, 1, 1, 1, 0], "left"),
-    }  # fmt: skip
+    }
 
 
 if __name__ == "__main__":

@@ -23,12 +23,22 @@ JAAS_DIM = 2 * HAND_DIM
 HANDS = ("right", "left")
 FINGERS = ("thumb", "index", "middle", "ring", "pinky")
 JOINTS = (
-    "thumb.cmc", "thumb.mcp", "thumb.ip",
-    "index.mcp", "index.pip", "index.dip",
-    "middle.mcp", "middle.pip", "middle.dip",
-    "ring.mcp", "ring.pip", "ring.dip",
-    "pinky.mcp", "pinky.pip", "pinky.dip",
-)  # fmt: skip
+    "thumb.cmc",
+    "thumb.mcp",
+    "thumb.ip",
+    "index.mcp",
+    "index.pip",
+    "index.dip",
+    "middle.mcp",
+    "middle.pip",
+    "middle.dip",
+    "ring.mcp",
+    "ring.pip",
+    "ring.dip",
+    "pinky.mcp",
+    "pinky.pip",
+    "pinky.dip",
+)
 WRIST_T = slice(0, 3)
 WRIST_R6D = slice(3, 9)
 WRIST = slice(0, 9)

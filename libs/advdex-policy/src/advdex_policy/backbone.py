@@ -91,8 +91,13 @@ class KeypointTokens(nn.Module):
 
     def __init__(self, d: int, k: int):
         super().__init__()
-        self.cnn = nn.Sequential(conv_block(3, 32, 2), conv_block(32, 64, 2), conv_block(64, 64, 1),
-                                 conv_block(64, 128, 1), nn.Conv2d(128, k, 1))  # fmt: skip
+        self.cnn = nn.Sequential(
+            conv_block(3, 32, 2),
+            conv_block(32, 64, 2),
+            conv_block(64, 64, 1),
+            conv_block(64, 128, 1),
+            nn.Conv2d(128, k, 1),
+        )
         self.temperature = nn.Parameter(torch.zeros(()))  # log of the softmax's inverse temperature
         self.coords = nn.Linear(2, d)
         self.which = nn.Parameter(torch.zeros(1, k, d))
@@ -110,8 +115,9 @@ class KeypointTokens(nn.Module):
         maps = self.cnn(x)  # (B, K, h, w)
         h, w = maps.shape[-2:]
         attention = (maps.flatten(2) * self.temperature.exp()).softmax(-1)  # (B, K, h w)
-        ys, xs = torch.meshgrid(torch.linspace(-1, 1, h, device=x.device), torch.linspace(-1, 1, w, device=x.device),
-                                indexing="ij")  # fmt: skip
+        ys, xs = torch.meshgrid(
+            torch.linspace(-1, 1, h, device=x.device), torch.linspace(-1, 1, w, device=x.device), indexing="ij"
+        )
         return attention @ torch.stack([xs.flatten(), ys.flatten()], -1)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:

@@ -137,8 +137,10 @@ def _model(root: Path, policy: dict, stats, domains) -> AdvDexPolicy:
     except InputError as err:
         raise InputError(f"{root}: config.json / stats.json / domains.json: {err}") from None
     except (TypeError, ValueError, KeyError, IndexError, AttributeError) as err:
-        raise InputError(f"{root}: config.json, stats.json or domains.json holds a value of the wrong type or size "
-                         f"({type(err).__name__}: {' '.join(str(err).split())[:160]})") from None  # fmt: skip
+        raise InputError(
+            f"{root}: config.json, stats.json or domains.json holds a value of the wrong type or size "
+            f"({type(err).__name__}: {' '.join(str(err).split())[:160]})"
+        ) from None
 
 
 def check_shapes(where: str, saved: dict[str, torch.Tensor], expected: dict[str, torch.Tensor], whose: str) -> None:

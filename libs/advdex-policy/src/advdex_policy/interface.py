@@ -72,9 +72,11 @@ class CheckpointPolicy:
         if not isinstance(instruction, str):
             raise InputError("observation has no instruction and reset() was not given one")
         chunks, masks = self.act_batch(
-            image[None], np.asarray(observation["state"])[None], np.asarray(observation["state_mask"])[None],
+            image[None],
+            np.asarray(observation["state"])[None],
+            np.asarray(observation["state_mask"])[None],
             [instruction],
-        )  # fmt: skip
+        )
         return chunks[0], masks[0]
 
     def act_batch(

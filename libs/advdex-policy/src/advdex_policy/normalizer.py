@@ -66,8 +66,10 @@ def combine_stats(stats_list: list[dict]) -> dict:
 
 def _moments(stats: dict) -> tuple[torch.Tensor, torch.Tensor]:
     """(mean, std) per slot, std floored at STD_FLOOR; 0 and 1 for unobserved slots."""
-    pairs = [(m, max(s, STD_FLOOR)) if c else (0.0, 1.0) for m, s, c in zip(stats["mean"], stats["std"],
-                                                                            stats["count"], strict=True)]  # fmt: skip
+    pairs = [
+        (m, max(s, STD_FLOOR)) if c else (0.0, 1.0)
+        for m, s, c in zip(stats["mean"], stats["std"], stats["count"], strict=True)
+    ]
     mean, std = torch.tensor(pairs, dtype=torch.float32).T
     return mean, std
 
@@ -89,8 +91,10 @@ class Normalizer(nn.Module):
         mean, std = _moments(stats)
         if relative:
             if "relative" not in stats:
-                raise InputError("stats: a relative-chunk policy needs the stats' 'relative' section (the offsets' "
-                                 "stats), which these stats lack")  # fmt: skip
+                raise InputError(
+                    "stats: a relative-chunk policy needs the stats' 'relative' section (the offsets' "
+                    "stats), which these stats lack"
+                )
             check_stats(stats["relative"], "stats.relative")
             chunk_mean, chunk_std = _moments(stats["relative"])
         else:

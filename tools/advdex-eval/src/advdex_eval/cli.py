@@ -18,8 +18,10 @@ from advdex_eval.predict import predict_command
 from advdex_eval.replay import replay_command
 
 EMBODIMENTS = ("dexh13", "mano", "gripper")
-GRASP_MARGIN_HELP = ("JAAS rad a finger touching an object closes past the policy's command (for a policy cloned "
-                     "from observed states, as human data are; replay's default for them)")  # fmt: skip
+GRASP_MARGIN_HELP = (
+    "JAAS rad a finger touching an object closes past the policy's command (for a policy cloned "
+    "from observed states, as human data are; replay's default for them)"
+)
 
 app = typer.Typer(
     add_completion=False,
@@ -111,19 +113,56 @@ def trials(
     out = out or _default_out(spec.label, embodiment, seed, shard)
     if markdown is not None:
         check_new(markdown, overwrite)
-    settings = {"control_hz": control_hz, "physics_hz": PHYSICS_HZ, "replan": replan, "image_size": image_size,
-                "time_limit_s": time_limit, "grasp_margin": grasp_margin}  # fmt: skip
-    run = {"policy": spec.label, "seed": seed, "embodiment": embodiment, "variant": variant,
-           "trials_per_task": len(plan) // len(names), "settings": settings}  # fmt: skip
+    settings = {
+        "control_hz": control_hz,
+        "physics_hz": PHYSICS_HZ,
+        "replan": replan,
+        "image_size": image_size,
+        "time_limit_s": time_limit,
+        "grasp_margin": grasp_margin,
+    }
+    run = {
+        "policy": spec.label,
+        "seed": seed,
+        "embodiment": embodiment,
+        "variant": variant,
+        "trials_per_task": len(plan) // len(names),
+        "settings": settings,
+    }
     context = PolicyContext(embodiment, tuple(names), control_hz, seed)
-    config = WorkerConfig(spec, context, embodiment=embodiment, variant=variant, image_size=image_size,
-                          control_hz=control_hz, physics_hz=PHYSICS_HZ, replan=replan, time_limit_s=time_limit,
-                          grasp_margin=grasp_margin, video=video, video_size=video_size,
-                          threads=worker_threads(workers))  # fmt: skip
-    note(f"{len(mine)} trials ({len(names)} tasks{f', shard {shard}' if shard else ''}) of {spec.label} on "
-         f"{embodiment}, {workers} worker(s) -> {out}", quiet=quiet)  # fmt: skip
-    outcome = evaluate(mine, run, names, config, out, workers=workers, timeout_s=trial_timeout, plan_size=len(plan),
-                       shard=shard, overwrite=overwrite, quiet=quiet)  # fmt: skip
+    config = WorkerConfig(
+        spec,
+        context,
+        embodiment=embodiment,
+        variant=variant,
+        image_size=image_size,
+        control_hz=control_hz,
+        physics_hz=PHYSICS_HZ,
+        replan=replan,
+        time_limit_s=time_limit,
+        grasp_margin=grasp_margin,
+        video=video,
+        video_size=video_size,
+        threads=worker_threads(workers),
+    )
+    note(
+        f"{len(mine)} trials ({len(names)} tasks{f', shard {shard}' if shard else ''}) of {spec.label} on "
+        f"{embodiment}, {workers} worker(s) -> {out}",
+        quiet=quiet,
+    )
+    outcome = evaluate(
+        mine,
+        run,
+        names,
+        config,
+        out,
+        workers=workers,
+        timeout_s=trial_timeout,
+        plan_size=len(plan),
+        shard=shard,
+        overwrite=overwrite,
+        quiet=quiet,
+    )
     if outcome.interrupted:
         note(f"interrupted: {outcome.summary['n_done']} of {len(mine)} trials written to {outcome.path}")
         raise typer.Exit(EXIT_INTERRUPTED)

@@ -62,12 +62,29 @@ class DemoOutcome:
     interrupted: bool
 
 
-def record_demos(*, embodiment: str, task: str, n: int, out: Path, objects: str = "seen", env: str = "default",
-                 labels: str = "glove", seed: int = 0, policy: str = "scripted", image_size: int = 96,
-                 control_hz: float = 10.0, replan: int = 8, workers: int = 1, max_attempts: int | None = None,
-                 perturb: float = 0.0, keep_failures: bool = False, time_limit_s: float | None = None,
-                 trial_timeout: float = 600.0, overwrite: bool = False,
-                 quiet: bool = False) -> DemoOutcome:  # fmt: skip
+def record_demos(
+    *,
+    embodiment: str,
+    task: str,
+    n: int,
+    out: Path,
+    objects: str = "seen",
+    env: str = "default",
+    labels: str = "glove",
+    seed: int = 0,
+    policy: str = "scripted",
+    image_size: int = 96,
+    control_hz: float = 10.0,
+    replan: int = 8,
+    workers: int = 1,
+    max_attempts: int | None = None,
+    perturb: float = 0.0,
+    keep_failures: bool = False,
+    time_limit_s: float | None = None,
+    trial_timeout: float = 600.0,
+    overwrite: bool = False,
+    quiet: bool = False,
+) -> DemoOutcome:
     """Run the episodes and write the demonstrations into ``out`` (docs/advdex-eval.md, "Demonstrations")."""
     from advdex_eval.runner.local import run_local
     from advdex_eval.runner.perturb import Perturbation
@@ -95,13 +112,27 @@ def record_demos(*, embodiment: str, task: str, n: int, out: Path, objects: str 
     staging.mkdir()
     settings = RecordSettings(str(staging), labels, domain, keep_failures, seed)
     env_target = "advdex_eval.demo_recorder:video_env" if labels == "video" else WorkerConfig.env_target
-    config = WorkerConfig(spec, PolicyContext(sim, (task,), control_hz, seed), embodiment=sim, variant=variant,
-                          image_size=image_size, control_hz=control_hz, physics_hz=PHYSICS_HZ, replan=replan,
-                          time_limit_s=time_limit_s, threads=worker_threads(max(1, workers)),
-                          perturb=Perturbation(perturb), env_target=env_target,
-                          watch="advdex_eval.demo_recorder:Recorder", watch_argument=settings)  # fmt: skip
-    note(f"demos: {n} {task} demonstrations ({embodiment}, {variant}, {labels} labels) by {spec.label}, up to "
-         f"{attempts} episodes on {workers or 'no'} worker(s) -> {out}", quiet=quiet)  # fmt: skip
+    config = WorkerConfig(
+        spec,
+        PolicyContext(sim, (task,), control_hz, seed),
+        embodiment=sim,
+        variant=variant,
+        image_size=image_size,
+        control_hz=control_hz,
+        physics_hz=PHYSICS_HZ,
+        replan=replan,
+        time_limit_s=time_limit_s,
+        threads=worker_threads(max(1, workers)),
+        perturb=Perturbation(perturb),
+        env_target=env_target,
+        watch="advdex_eval.demo_recorder:Recorder",
+        watch_argument=settings,
+    )
+    note(
+        f"demos: {n} {task} demonstrations ({embodiment}, {variant}, {labels} labels) by {spec.label}, up to "
+        f"{attempts} episodes on {workers or 'no'} worker(s) -> {out}",
+        quiet=quiet,
+    )
     start, records, interrupted = time.perf_counter(), {}, False
     try:
         with interrupt_on_signals():
@@ -128,10 +159,26 @@ def record_demos(*, embodiment: str, task: str, n: int, out: Path, objects: str 
         files = _publish(kept, staging, out, overwrite)
     finally:
         shutil.rmtree(staging, ignore_errors=True)
-    run = {"embodiment": embodiment, "sim_embodiment": sim, "task": task, "objects": objects, "env": env,
-           "variant": variant, "labels": labels, "domain": domain, "policy": spec.label, "seed": seed,
-           "settings": {"control_hz": control_hz, "physics_hz": PHYSICS_HZ, "image_size": image_size,
-                        "replan": replan, "time_limit_s": time_limit_s, "perturb": perturb}}  # fmt: skip
+    run = {
+        "embodiment": embodiment,
+        "sim_embodiment": sim,
+        "task": task,
+        "objects": objects,
+        "env": env,
+        "variant": variant,
+        "labels": labels,
+        "domain": domain,
+        "policy": spec.label,
+        "seed": seed,
+        "settings": {
+            "control_hz": control_hz,
+            "physics_hz": PHYSICS_HZ,
+            "image_size": image_size,
+            "replan": replan,
+            "time_limit_s": time_limit_s,
+            "perturb": perturb,
+        },
+    }
     summary = _summary(run, kept, n, attempts, complete, interrupted, round(time.perf_counter() - start, 2))
     write_json(out / SUMMARY, summary)
     return DemoOutcome(summary, files, complete, interrupted)
@@ -174,8 +221,9 @@ def _previous_files(out: Path) -> list[str]:
     return [name for name in names if isinstance(name, str) and ".." not in name and not name.startswith("/")]
 
 
-def _summary(run: dict, kept: list[dict], n: int, attempts: int, complete: bool, interrupted: bool,
-             wall_s: float) -> dict:  # fmt: skip
+def _summary(
+    run: dict, kept: list[dict], n: int, attempts: int, complete: bool, interrupted: bool, wall_s: float
+) -> dict:
     fields = ("region", "seed", "steps", "time", "frames", "invalid_frames", "wall_s")
     wins = [r for r in kept if r["status"] == "success"]
     failures = [r for r in kept if r["status"] != "success"]
@@ -203,13 +251,15 @@ def _summary(run: dict, kept: list[dict], n: int, attempts: int, complete: bool,
                 **({"file": r["file"]} if r.get("file") else {}),
             }
             for r in failures
-        ],  # fmt: skip
+        ],
         "wall_s": wall_s,
     }
 
 
 def summary_line(summary: dict) -> str:
     s = summary
-    return (f"demos: {s['n_success']} of {s['n_requested']} {s['task']} demonstrations ({s['embodiment']}, "
-            f"{s['labels']} labels) in {s['n_episodes']} episodes, {s['n_failures']} failed "
-            f"({s['n_errors']} errors), {s['frames']} frames")  # fmt: skip
+    return (
+        f"demos: {s['n_success']} of {s['n_requested']} {s['task']} demonstrations ({s['embodiment']}, "
+        f"{s['labels']} labels) in {s['n_episodes']} episodes, {s['n_failures']} failed "
+        f"({s['n_errors']} errors), {s['frames']} frames"
+    )

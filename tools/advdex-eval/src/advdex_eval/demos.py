@@ -37,16 +37,20 @@ def variant_for(task: str, objects: str = "seen", env: str = "default") -> str:
     if env not in ENVS:
         raise InputError(f"unknown --env {env!r}; expected one of {', '.join(ENVS)}")
     if objects != "seen" and env != "default":
-        raise InputError("no task variant has both unseen objects and the shifted environment; pick one of "
-                         "--objects unseen, --env shifted")  # fmt: skip
+        raise InputError(
+            "no task variant has both unseen objects and the shifted environment; pick one of "
+            "--objects unseen, --env shifted"
+        )
     variant = OBJECTS[objects] if objects != "seen" else ENVS[env]
     if variant not in spec.variants:
         flag = f"--objects {objects}" if objects != "seen" else f"--env {env}"
         valid = [f"--objects {o}" for o, v in OBJECTS.items() if v in spec.variants and o != "seen"]
         valid += [f"--env {e}" for e, v in ENVS.items() if v in spec.variants and e != "default"]
         having = [name for name, t in _tasks().items() if variant in t.variants]
-        raise InputError(f"task {task!r} has no {variant} variant ({flag}); it has {', '.join(valid) or 'none'}; "
-                         f"{flag} works for {', '.join(having)}")  # fmt: skip
+        raise InputError(
+            f"task {task!r} has no {variant} variant ({flag}); it has {', '.join(valid) or 'none'}; "
+            f"{flag} works for {', '.join(having)}"
+        )
     return variant
 
 
@@ -56,8 +60,9 @@ def _tasks() -> dict:
     return TASKS
 
 
-def check_request(embodiment: str, task: str, labels: str, objects: str, env: str, n: int,
-                  max_attempts: int | None, control_hz: float) -> tuple[str, str, int]:  # fmt: skip
+def check_request(
+    embodiment: str, task: str, labels: str, objects: str, env: str, n: int, max_attempts: int | None, control_hz: float
+) -> tuple[str, str, int]:
     """Validate the command line; (TaskEnv embodiment, variant, max attempts)."""
     from advdex_eval.sim import EMBODIMENTS as SIM_EMBODIMENTS
     from advdex_eval.sim.rates import check_control_hz
@@ -69,8 +74,10 @@ def check_request(embodiment: str, task: str, labels: str, objects: str, env: st
     if labels not in LABELS:
         raise InputError(f"unknown --labels {labels!r}; expected one of {', '.join(LABELS)}")
     if labels == "video" and embodiment != "mano":
-        raise InputError(f"--labels video is for the human hand (mano) only (poses estimated from video); "
-                         f"--embodiment {embodiment} records its joint positions exactly")  # fmt: skip
+        raise InputError(
+            f"--labels video is for the human hand (mano) only (poses estimated from video); "
+            f"--embodiment {embodiment} records its joint positions exactly"
+        )
     variant = variant_for(task, objects, env)
     if n < 1:
         raise InputError(f"-n must be at least 1, got {n}")
@@ -124,11 +131,28 @@ def demos_command(
     from advdex_common.cli import EXIT_FAILED, EXIT_INTERRUPTED, emit, fail
     from advdex_eval.demo_run import SUMMARY, record_demos, summary_line
 
-    outcome = record_demos(embodiment=embodiment, task=task, n=n, out=out, objects=objects, env=env, labels=labels,
-                           seed=seed, policy=policy, image_size=image_size, control_hz=control_hz, replan=replan,
-                           workers=workers, max_attempts=max_attempts, perturb=perturb, keep_failures=keep_failures,
-                           time_limit_s=time_limit, trial_timeout=trial_timeout, overwrite=overwrite,
-                           quiet=quiet)  # fmt: skip
+    outcome = record_demos(
+        embodiment=embodiment,
+        task=task,
+        n=n,
+        out=out,
+        objects=objects,
+        env=env,
+        labels=labels,
+        seed=seed,
+        policy=policy,
+        image_size=image_size,
+        control_hz=control_hz,
+        replan=replan,
+        workers=workers,
+        max_attempts=max_attempts,
+        perturb=perturb,
+        keep_failures=keep_failures,
+        time_limit_s=time_limit,
+        trial_timeout=trial_timeout,
+        overwrite=overwrite,
+        quiet=quiet,
+    )
     summary = outcome.summary
     note(f"{summary_line(summary)} -> {out}", quiet=quiet)
     if outcome.interrupted:
@@ -138,9 +162,11 @@ def demos_command(
         print(json.dumps(summary), flush=True)
     if not outcome.complete:
         reasons = sorted({f["reason"] or f["status"] for f in summary["failures"]})[:3]
-        fail(f"only {summary['n_success']} of {n} {task} demonstrations succeeded in {summary['n_episodes']} episodes "
-             f"(--max-attempts {summary['max_attempts']}); failures: {'; '.join(reasons)}; the {summary['n_success']} "
-             f"files and {SUMMARY} are in {out}")  # fmt: skip
+        fail(
+            f"only {summary['n_success']} of {n} {task} demonstrations succeeded in {summary['n_episodes']} episodes "
+            f"(--max-attempts {summary['max_attempts']}); failures: {'; '.join(reasons)}; the {summary['n_success']} "
+            f"files and {SUMMARY} are in {out}"
+        )
         raise typer.Exit(EXIT_FAILED)
     if not as_json:
         for path in outcome.files:

@@ -165,8 +165,14 @@ class TaskEnv:
         """image, state (108,) float32 JAAS of the hand read back from the simulator, state_mask (108,) bool,
         native (D,) float32, instruction, time (s)."""
         native = self.hand.read_native(self.data)
-        return Observation(self.embodiment, native, image=self.render(), native=native.astype(np.float32),
-                           instruction=self.instruction, time=float(self.data.time))  # fmt: skip
+        return Observation(
+            self.embodiment,
+            native,
+            image=self.render(),
+            native=native.astype(np.float32),
+            instruction=self.instruction,
+            time=float(self.data.time),
+        )
 
     def success(self) -> tuple[bool, str | None]:
         """The task's success test now, with the reason when it fails."""

@@ -70,8 +70,14 @@ def _rotate(rotvecs: np.ndarray, noise: np.ndarray) -> np.ndarray:
     return noisy.as_rotvec().reshape(shape)
 
 
-def video_labels(transl: np.ndarray, global_orient: np.ndarray, hand_pose: np.ndarray, fps: float,
-                 rng: np.random.Generator, noise: VideoNoise = VIDEO_NOISE) -> dict[str, np.ndarray]:  # fmt: skip
+def video_labels(
+    transl: np.ndarray,
+    global_orient: np.ndarray,
+    hand_pose: np.ndarray,
+    fps: float,
+    rng: np.random.Generator,
+    noise: VideoNoise = VIDEO_NOISE,
+) -> dict[str, np.ndarray]:
     """Exact MANO labels ((T, 3), (T, 3), (T, 45)) -> degraded ``transl``, ``global_orient``, ``hand_pose`` and
     ``valid`` (T,) bool."""
     frames = len(transl)

@@ -158,8 +158,10 @@ def predict_store(
         raise exists_error(out)
     with open_store(store_url) as store:
         if not store.has_images:
-            raise InputError(f"{store_url}: the store has no data/image; the checkpoint's policy needs one image per "
-                             "frame (both backbones read the image)")  # fmt: skip
+            raise InputError(
+                f"{store_url}: the store has no data/image; the checkpoint's policy needs one image per "
+                "frame (both backbones read the image)"
+            )
         from advdex_policy import CheckpointPolicy, load_checkpoint
         from advdex_policy.device import pick_device
 
@@ -170,12 +172,18 @@ def predict_store(
             raise InputError(f"--horizon must be in 1..{policy.horizon} (the checkpoint's horizon), got {horizon!r}")
         samples = _Samples(store, every, int(h), policy.horizon, seed)
         m = len(samples)
-        arrays = {"pred": np.zeros((m, h, 108), np.float32), "gt": np.zeros((m, h, 108), np.float32),
-                  "mask": np.zeros((m, h, 108), bool), "state": np.zeros((m, 108), np.float32),
-                  "object_points": None if samples.points is None else
-                  np.zeros((m, samples.points.shape[1], 3), np.float32)}  # fmt: skip
-        note(f"{m} samples (every {every} frames of {store.n_episodes} episodes) of {store_url}, horizon {h}, batch "
-             f"{batch_size} on {target} -> {out}", quiet=quiet)  # fmt: skip
+        arrays = {
+            "pred": np.zeros((m, h, 108), np.float32),
+            "gt": np.zeros((m, h, 108), np.float32),
+            "mask": np.zeros((m, h, 108), bool),
+            "state": np.zeros((m, 108), np.float32),
+            "object_points": None if samples.points is None else np.zeros((m, samples.points.shape[1], 3), np.float32),
+        }
+        note(
+            f"{m} samples (every {every} frames of {store.n_episodes} episodes) of {store_url}, horizon {h}, batch "
+            f"{batch_size} on {target} -> {out}",
+            quiet=quiet,
+        )
         parts = [slice(i, min(i + batch_size, m)) for i in range(0, m, batch_size)]
         unpredicted, start = 0, time.perf_counter()
         with torch_threads(threads) as n_threads, ThreadPoolExecutor(max_workers=1) as pool:
@@ -184,8 +192,9 @@ def predict_store(
                 batch = pending.result()
                 if k + 1 < len(parts):
                     pending = pool.submit(samples.read, parts[k + 1])
-                chunk, chunk_mask = policy.act_batch(batch["image"], batch["state"], batch["state_mask"],
-                                                     batch["instruction"], noise=batch["noise"])  # fmt: skip
+                chunk, chunk_mask = policy.act_batch(
+                    batch["image"], batch["state"], batch["state_mask"], batch["instruction"], noise=batch["noise"]
+                )
                 arrays["pred"][part], arrays["gt"][part] = chunk[:, :h], batch["action"]
                 arrays["mask"][part] = batch["truth"] & chunk_mask[:, None]
                 arrays["state"][part] = batch["state"]
@@ -194,21 +203,41 @@ def predict_store(
                 unpredicted += int((batch["truth"] & ~chunk_mask[:, None]).sum())
         seconds = time.perf_counter() - start
         if unpredicted:
-            note(f"{unpredicted} ground-truth slot values are masked in {out}: the checkpoint does not predict those "
-                 "slots (its training stats never saw them)", quiet=quiet)  # fmt: skip
+            note(
+                f"{unpredicted} ground-truth slot values are masked in {out}: the checkpoint does not predict those "
+                "slots (its training stats never saw them)",
+                quiet=quiet,
+            )
         source, checkpoint = _absolute(store_url), _absolute(str(ckpt))
-        write_predictions(out, **arrays, sample_episode=samples.episodes, sample_frame=samples.frames,
-                          sample_task=[store.tasks[e] for e in samples.episodes],
-                          sample_domain=[store.domains[e] for e in samples.episodes], source_store=source,
-                          checkpoint=checkpoint, overwrite=overwrite)  # fmt: skip
+        write_predictions(
+            out,
+            **arrays,
+            sample_episode=samples.episodes,
+            sample_frame=samples.frames,
+            sample_task=[store.tasks[e] for e in samples.episodes],
+            sample_domain=[store.domains[e] for e in samples.episodes],
+            source_store=source,
+            checkpoint=checkpoint,
+            overwrite=overwrite,
+        )
         n_episodes = store.n_episodes
     return {
-        "out": out, "source_store": source, "checkpoint": checkpoint, "n_samples": m, "n_episodes": n_episodes,
-        "every": every, "horizon": int(h), "batch_size": batch_size, "seed": seed, "device": str(target),
-        "threads": n_threads, "object_points": arrays["object_points"] is not None,
-        "unpredicted_slot_values": unpredicted, "predict_s": round(seconds, 3),
+        "out": out,
+        "source_store": source,
+        "checkpoint": checkpoint,
+        "n_samples": m,
+        "n_episodes": n_episodes,
+        "every": every,
+        "horizon": int(h),
+        "batch_size": batch_size,
+        "seed": seed,
+        "device": str(target),
+        "threads": n_threads,
+        "object_points": arrays["object_points"] is not None,
+        "unpredicted_slot_values": unpredicted,
+        "predict_s": round(seconds, 3),
         "samples_per_s": round(m / seconds, 2) if seconds > 0 else None,
-    }  # fmt: skip
+    }
 
 
 def predict_command(
@@ -241,10 +270,23 @@ def predict_command(
         stores = paths_from_args_or_stdin([store] if store else None)
     if len(stores) != 1:
         raise InputError(f"expected one store, got {len(stores)}: {', '.join(stores[:3])}")
-    summary = predict_store(ckpt, stores[0], out, every=every, horizon=horizon, batch_size=batch_size, seed=seed,
-                            device=device, threads=threads, overwrite=overwrite, quiet=quiet)  # fmt: skip
-    note(f"{summary['n_samples']} samples in {summary['predict_s']} s ({summary['samples_per_s']} samples/s)",
-         quiet=quiet)  # fmt: skip
+    summary = predict_store(
+        ckpt,
+        stores[0],
+        out,
+        every=every,
+        horizon=horizon,
+        batch_size=batch_size,
+        seed=seed,
+        device=device,
+        threads=threads,
+        overwrite=overwrite,
+        quiet=quiet,
+    )
+    note(
+        f"{summary['n_samples']} samples in {summary['predict_s']} s ({summary['samples_per_s']} samples/s)",
+        quiet=quiet,
+    )
     if as_json:
         print(json.dumps(summary), flush=True)
     else:

@@ -16,8 +16,10 @@ IMAGE_SIZE = 16  # the replay policy needs no image, so the workers never render
 # JAAS rad: the grasp margin (sim.grasp_margin) of a store whose actions are next states, none for recorded commands;
 # chosen on other demonstrations than those of the measured table (docs/advdex-eval.md, "Grasp margin")
 OBSERVED_STATES_MARGIN = 0.2
-MARGIN_HELP = (f"JAAS rad a finger touching an object closes past the actions [{OBSERVED_STATES_MARGIN:g} where they "
-               "are next states, 0 where they are recorded commands]")  # fmt: skip
+MARGIN_HELP = (
+    f"JAAS rad a finger touching an object closes past the actions [{OBSERVED_STATES_MARGIN:g} where they "
+    "are next states, 0 where they are recorded commands]"
+)
 
 
 def replay_plan(store, first: int | None):
@@ -29,12 +31,16 @@ def replay_plan(store, first: int | None):
     origins = [(e, SimOrigin.parse(text)) for e, text in enumerate(store.origins)]
     origins = [(e, o) for e, o in origins if o is not None][:first]
     if not origins:
-        raise InputError(f"{store.url}: no episode records a simulated initial state (meta/episode_origin); "
-                         "replay needs demonstrations of advdex-eval demos converted by jaas-map")  # fmt: skip
+        raise InputError(
+            f"{store.url}: no episode records a simulated initial state (meta/episode_origin); "
+            "replay needs demonstrations of advdex-eval demos converted by jaas-map"
+        )
     variants = sorted({o.variant for _, o in origins})
     if len(variants) > 1:
-        raise InputError(f"{store.url}: its episodes come from several variants ({', '.join(variants)}); "
-                         "replay one variant at a time")  # fmt: skip
+        raise InputError(
+            f"{store.url}: its episodes come from several variants ({', '.join(variants)}); "
+            "replay one variant at a time"
+        )
     trials = [Trial(k, k, TrialSpec(o.task, o.region, o.seed, o.variant)) for k, (_, o) in enumerate(origins)]
     return trials, variants[0]
 
@@ -68,8 +74,10 @@ def replay_command(
     store = open_store(urls[0])
     embodiment = embodiment or SIM_EMBODIMENT.get(store.embodiment)
     if embodiment not in SIM_EMBODIMENT.values():
-        raise InputError(f"{store.url}: embodiment {store.embodiment!r} has no simulated hand; pass --embodiment "
-                         f"({', '.join(SIM_EMBODIMENT.values())})")  # fmt: skip
+        raise InputError(
+            f"{store.url}: embodiment {store.embodiment!r} has no simulated hand; pass --embodiment "
+            f"({', '.join(SIM_EMBODIMENT.values())})"
+        )
     plan, variant = replay_plan(store, episodes)
     tasks = list(dict.fromkeys(t.spec.task for t in plan))
     control_hz = control_hz or float(store.fps)
@@ -77,19 +85,53 @@ def replay_command(
         grasp_margin = 0.0 if store.has_actions else OBSERVED_STATES_MARGIN
     spec = resolve_policy(f"replay:{store.url}")
     out = out or Path("eval") / f"replay-{Path(store.url.rstrip('/')).name}-{embodiment}"
-    settings = {"control_hz": control_hz, "physics_hz": PHYSICS_HZ, "replan": replan, "image_size": IMAGE_SIZE,
-                "time_limit_s": None, "grasp_margin": grasp_margin}  # fmt: skip
-    run = {"policy": spec.label, "seed": None, "embodiment": embodiment, "variant": variant,
-           "trials_per_task": None, "settings": settings}  # fmt: skip
+    settings = {
+        "control_hz": control_hz,
+        "physics_hz": PHYSICS_HZ,
+        "replan": replan,
+        "image_size": IMAGE_SIZE,
+        "time_limit_s": None,
+        "grasp_margin": grasp_margin,
+    }
+    run = {
+        "policy": spec.label,
+        "seed": None,
+        "embodiment": embodiment,
+        "variant": variant,
+        "trials_per_task": None,
+        "settings": settings,
+    }
     context = PolicyContext(embodiment, tuple(tasks), control_hz, 0)
-    config = WorkerConfig(spec, context, embodiment=embodiment, variant=variant, image_size=IMAGE_SIZE,
-                          control_hz=control_hz, physics_hz=PHYSICS_HZ, replan=replan, grasp_margin=grasp_margin,
-                          threads=worker_threads(workers))  # fmt: skip
+    config = WorkerConfig(
+        spec,
+        context,
+        embodiment=embodiment,
+        variant=variant,
+        image_size=IMAGE_SIZE,
+        control_hz=control_hz,
+        physics_hz=PHYSICS_HZ,
+        replan=replan,
+        grasp_margin=grasp_margin,
+        threads=worker_threads(workers),
+    )
     actions = "recorded commands" if store.has_actions else "next states"
-    note(f"replaying {len(plan)} episodes of {store.url} ({actions}) on {embodiment}, grasp margin "
-         f"{grasp_margin:g} rad, {workers} worker(s) -> {out}", quiet=quiet)  # fmt: skip
-    outcome = evaluate(plan, run, tasks, config, out, workers=workers, timeout_s=trial_timeout, plan_size=len(plan),
-                       overwrite=overwrite, quiet=quiet)  # fmt: skip
+    note(
+        f"replaying {len(plan)} episodes of {store.url} ({actions}) on {embodiment}, grasp margin "
+        f"{grasp_margin:g} rad, {workers} worker(s) -> {out}",
+        quiet=quiet,
+    )
+    outcome = evaluate(
+        plan,
+        run,
+        tasks,
+        config,
+        out,
+        workers=workers,
+        timeout_s=trial_timeout,
+        plan_size=len(plan),
+        overwrite=overwrite,
+        quiet=quiet,
+    )
     if outcome.interrupted:
         note(f"interrupted: {outcome.summary['n_done']} of {len(plan)} replays written to {outcome.path}")
         raise typer.Exit(EXIT_INTERRUPTED)

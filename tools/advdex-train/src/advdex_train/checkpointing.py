@@ -57,19 +57,37 @@ class Resumed:
     metrics: list[str]
 
 
-def write(out: Path, model: AdvDexPolicy, *, ema: dict, extra_config: dict, metrics: MetricsLog,
-          optimizer: torch.optim.Optimizer, scheduler, step: int, seed: int, world: int) -> None:  # fmt: skip
+def write(
+    out: Path,
+    model: AdvDexPolicy,
+    *,
+    ema: dict,
+    extra_config: dict,
+    metrics: MetricsLog,
+    optimizer: torch.optim.Optimizer,
+    scheduler,
+    step: int,
+    seed: int,
+    world: int,
+) -> None:
     """Write the checkpoint directory ``out`` atomically (an old one is replaced only at the final rename)."""
 
     def training_state(directory: Path) -> None:
         tensors, groups = _optimizer_tensors(optimizer)
         save_file(tensors, directory / "optimizer.safetensors", metadata={"format": STATE_FORMAT})
-        state = {"format": STATE_FORMAT, "step": step, "seed": seed, "world_size": world,
-                 "param_groups": groups, "scheduler": scheduler.state_dict()}  # fmt: skip
+        state = {
+            "format": STATE_FORMAT,
+            "step": step,
+            "seed": seed,
+            "world_size": world,
+            "param_groups": groups,
+            "scheduler": scheduler.state_dict(),
+        }
         (directory / "state.json").write_text(json.dumps(state, indent=1) + "\n")
 
-    save_checkpoint(out, model, ema_state=ema, extra_config=extra_config, metrics_path=metrics.path,
-                    training_state=training_state)  # fmt: skip
+    save_checkpoint(
+        out, model, ema_state=ema, extra_config=extra_config, metrics_path=metrics.path, training_state=training_state
+    )
 
 
 def read_config(directory: str) -> dict:
@@ -166,6 +184,9 @@ def _count(value) -> str:
 
 def _optimizer_tensors(optimizer: torch.optim.Optimizer) -> tuple[dict[str, torch.Tensor], list[dict]]:
     saved = optimizer.state_dict()
-    tensors = {f"{i}.{name}": value.detach().cpu().contiguous() for i, entry in saved["state"].items()
-               for name, value in entry.items()}  # fmt: skip
+    tensors = {
+        f"{i}.{name}": value.detach().cpu().contiguous()
+        for i, entry in saved["state"].items()
+        for name, value in entry.items()
+    }
     return tensors, saved["param_groups"]

@@ -89,9 +89,21 @@ def train_command(
     """Train on a store mixture and print the checkpoint directory."""
     from advdex_train.loop import Diverged, train
 
-    given = {"steps": steps, "batch": batch, "lr": lr, "adv_weight": adv_weight, "save_every": save_every,
-             "eval_every": eval_every, "log_every": log_every, "seed": seed, "device": device, "workers": workers,
-             "threads": threads, "augment": augment, "stage": stage.value if stage else None}  # fmt: skip
+    given = {
+        "steps": steps,
+        "batch": batch,
+        "lr": lr,
+        "adv_weight": adv_weight,
+        "save_every": save_every,
+        "eval_every": eval_every,
+        "log_every": log_every,
+        "seed": seed,
+        "device": device,
+        "workers": workers,
+        "threads": threads,
+        "augment": augment,
+        "stage": stage.value if stage else None,
+    }
     given = {k: v for k, v in given.items() if v is not None}
     if resume:
         fixed = {"STORE": stores, "--mix": mix, "--recipe": recipe, "--init": init, "--set": sets}
@@ -107,8 +119,11 @@ def train_command(
         fail(str(err))
         raise typer.Exit(EXIT_FAILED) from None
     if outcome.interrupted:
-        note(f"interrupted at step {outcome.step}; checkpoint {outcome.checkpoint}; continue with --resume "
-             f"{outcome.checkpoint}", quiet=quiet)  # fmt: skip
+        note(
+            f"interrupted at step {outcome.step}; checkpoint {outcome.checkpoint}; continue with --resume "
+            f"{outcome.checkpoint}",
+            quiet=quiet,
+        )
         raise typer.Exit(EXIT_INTERRUPTED)
     if outcome.main:
         emit(str(outcome.checkpoint))
@@ -133,9 +148,16 @@ def _fresh_run(stores, mix, recipe_name, init, given, sets, out, overwrite, quie
             "note: --stage posttrain without --init starts from random weights (the no-pretrain ablation)", quiet=quiet
         )
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
-    return Run(recipe=recipe, train=train, policy={**recipe.policy, **sets["policy"]}, mixture=entries,
-               out=Path(out or f"runs/{recipe.name}-{stamp}"), init=init, quiet=quiet,
-               extra={"advdex_train_version": version("advdex-train")})  # fmt: skip
+    return Run(
+        recipe=recipe,
+        train=train,
+        policy={**recipe.policy, **sets["policy"]},
+        mixture=entries,
+        out=Path(out or f"runs/{recipe.name}-{stamp}"),
+        init=init,
+        quiet=quiet,
+        extra={"advdex_train_version": version("advdex-train")},
+    )
 
 
 def _resumed_run(resume, out, given, fixed, quiet):
@@ -149,12 +171,21 @@ def _resumed_run(resume, out, given, fixed, quiet):
     saved = read_config(resume)
     train = TrainConfig.from_dict({**saved["train"], **given})
     if train.steps <= saved["step"]:
-        raise InputError(f"--resume {resume}: the checkpoint is at step {saved['step']}; --steps must exceed it "
-                         f"(got {train.steps})")  # fmt: skip
+        raise InputError(
+            f"--resume {resume}: the checkpoint is at step {saved['step']}; --steps must exceed it (got {train.steps})"
+        )
     mixture = [MixtureEntry(m["url"], m["weight"]) for m in saved["mixture"]]
-    return Run(recipe=Recipe.from_dict(saved["recipe"]), train=train, policy=saved["policy"], mixture=mixture,
-               out=Path(out or resume), init=saved.get("init"), resume=resume, quiet=quiet,
-               extra={"advdex_train_version": version("advdex-train"), "resumed_from": str(resume)})  # fmt: skip
+    return Run(
+        recipe=Recipe.from_dict(saved["recipe"]),
+        train=train,
+        policy=saved["policy"],
+        mixture=mixture,
+        out=Path(out or resume),
+        init=saved.get("init"),
+        resume=resume,
+        quiet=quiet,
+        extra={"advdex_train_version": version("advdex-train"), "resumed_from": str(resume)},
+    )
 
 
 @app.command("recipes")
@@ -204,8 +235,11 @@ def features_command(
     if per_store < 1 or batch < 1:
         raise InputError(f"--per-store and --batch must be positive, got {per_store} and {batch}")
     urls = paths_from_args_or_stdin(stores)
-    emit(export_features(ckpt, urls, out, per_store=per_store, seed=seed, batch=batch, device=device,
-                         overwrite=overwrite))  # fmt: skip
+    emit(
+        export_features(
+            ckpt, urls, out, per_store=per_store, seed=seed, batch=batch, device=device, overwrite=overwrite
+        )
+    )
 
 
 @app.command("tsne")

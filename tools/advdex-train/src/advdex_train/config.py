@@ -49,8 +49,9 @@ class TrainConfig:
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 0:
                 raise InputError(f"train.{name} must be a non-negative integer, got {value!r}")
-        if self.threads is not None and (not isinstance(self.threads, int) or isinstance(self.threads, bool)
-                                         or self.threads < 1):  # fmt: skip
+        if self.threads is not None and (
+            not isinstance(self.threads, int) or isinstance(self.threads, bool) or self.threads < 1
+        ):
             raise InputError(f"--threads must be a positive integer, got {self.threads!r}")
         for name in ("lr", "backbone_lr_scale", "weight_decay", "grad_clip", "adv_weight"):
             value = getattr(self, name)

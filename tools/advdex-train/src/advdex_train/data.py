@@ -46,12 +46,14 @@ def read_windows(
         source = mixture.sources[k]
         items = [source.windows.window(int(e), int(t)) for e, t in pairs]
         images = torch.from_numpy(source.store.arrays.image.oindex[source.rows(pairs[:, 0], pairs[:, 1])])
-        parts.append({
-            "image": prepare(images, image_size, rng),
-            "domain": torch.from_numpy(source.domain_ids[pairs[:, 0]]),
-            **{key: torch.from_numpy(np.stack([item[key] for item in items])) for key in LOWDIM},
-            "instruction": [item["instruction"] for item in items],
-        })  # fmt: skip
+        parts.append(
+            {
+                "image": prepare(images, image_size, rng),
+                "domain": torch.from_numpy(source.domain_ids[pairs[:, 0]]),
+                **{key: torch.from_numpy(np.stack([item[key] for item in items])) for key in LOWDIM},
+                "instruction": [item["instruction"] for item in items],
+            }
+        )
     out = {key: torch.cat([p[key] for p in parts]) for key in parts[0] if key != "instruction"}
     out["instruction"] = [text for p in parts for text in p["instruction"]]
     return out
@@ -100,8 +102,9 @@ class StepBatches(Dataset):
 
     def __getitem__(self, step: int) -> dict:
         rng = np.random.default_rng([self.seed, self.rank, step])
-        return read_windows(self.mixture, draw(self.mixture, self.batch, rng), self.image_size,
-                            rng if self.augment else None)  # fmt: skip
+        return read_windows(
+            self.mixture, draw(self.mixture, self.batch, rng), self.image_size, rng if self.augment else None
+        )
 
 
 def loader(batches: StepBatches, start: int, stop: int, workers: int, pin_memory: bool = False) -> DataLoader:

@@ -32,8 +32,14 @@ def export_features(
     check_new(target, overwrite)
     model = load_checkpoint(ckpt, use_ema=True).to(pick_device(device)).eval()
     config = model.config
-    mixture = open_mixture([MixtureEntry(u) for u in urls], horizon=config.horizon, val_fraction=0, seed=seed,
-                           keep_domain=lambda _: True, needs_images=True)  # fmt: skip
+    mixture = open_mixture(
+        [MixtureEntry(u) for u in urls],
+        horizon=config.horizon,
+        val_fraction=0,
+        seed=seed,
+        keep_domain=lambda _: True,
+        needs_images=True,
+    )
     rng = np.random.default_rng(seed)
     meta = []  # (store, episode, frame) per window, sorted by store
     for k, source in enumerate(mixture.sources):
@@ -53,9 +59,12 @@ def export_features(
         "z": torch.cat(z).numpy(),
         "domain": np.array([mixture.sources[k].domain_ids[e] for k, e, _ in meta], np.int64),
         "domain_names": np.array(mixture.domains),
-        "store": meta[:, 0], "episode": meta[:, 1], "frame": meta[:, 2],
-        "stores": np.array([s.store.url for s in mixture.sources]), "checkpoint": np.array(str(ckpt)),
-    }  # fmt: skip
+        "store": meta[:, 0],
+        "episode": meta[:, 1],
+        "frame": meta[:, 2],
+        "stores": np.array([s.store.url for s in mixture.sources]),
+        "checkpoint": np.array(str(ckpt)),
+    }
     write_npz(target, arrays)
     return str(target)
 

@@ -109,15 +109,23 @@ class Trainer:
         init = load_checkpoint(run.init, use_ema=True) if run.init else None
         policy = resumed.config["policy"] if resumed else _policy_dict(run, init)
         keep = run.recipe.pretrain_filter if cfg.stage == "pretrain" else (lambda _: True)
-        self.mixture: Mixture = open_mixture(run.mixture, horizon=policy["horizon"], val_fraction=cfg.val_fraction,
-                                             seed=cfg.seed, keep_domain=keep, needs_images=True,
-                                             quiet=quiet)  # fmt: skip
+        self.mixture: Mixture = open_mixture(
+            run.mixture,
+            horizon=policy["horizon"],
+            val_fraction=cfg.val_fraction,
+            seed=cfg.seed,
+            keep_domain=keep,
+            needs_images=True,
+            quiet=quiet,
+        )
         config = PolicyConfig.from_dict({**policy, "n_domains": len(self.mixture.domains)})
         if resumed:
             model = resumed.model
             if model.domains != self.mixture.domains:
-                raise InputError(f"--resume {run.resume}: the stores now give domains {self.mixture.domains}, "
-                                 f"the checkpoint was trained on {model.domains}")  # fmt: skip
+                raise InputError(
+                    f"--resume {run.resume}: the stores now give domains {self.mixture.domains}, "
+                    f"the checkpoint was trained on {model.domains}"
+                )
         else:
             model = AdvDexPolicy(config, self.mixture.stats, self.mixture.domains)
             if init is not None:
@@ -130,8 +138,11 @@ class Trainer:
         if resumed:
             self.step = checkpointing.restore_optimizer(resumed, self.optimizer, self.scheduler)
             if resumed.state["world_size"] != info.world:
-                note(f"note: the checkpoint was trained by {resumed.state['world_size']} processes, this run has "
-                     f"{info.world}: the data order continues differently", quiet=quiet)  # fmt: skip
+                note(
+                    f"note: the checkpoint was trained by {resumed.state['world_size']} processes, this run has "
+                    f"{info.world}: the data order continues differently",
+                    quiet=quiet,
+                )
         # condition dropout (classifier-free guidance) and hf backbones can leave parameters unused in a step
         unused = config.cfg_dropout > 0 or config.backbone.startswith("hf:")
         self.module = (
@@ -141,8 +152,14 @@ class Trainer:
         )
         weights = self.mixture.domain_weights()
         self.domain_weights = weights.to(info.device)
-        self.batches = StepBatches(self.mixture, batch=cfg.batch // info.world, image_size=config.image_size,
-                                   seed=cfg.seed, rank=info.rank, augment=cfg.augment)  # fmt: skip
+        self.batches = StepBatches(
+            self.mixture,
+            batch=cfg.batch // info.world,
+            image_size=config.image_size,
+            seed=cfg.seed,
+            rank=info.rank,
+            augment=cfg.augment,
+        )
         rng = np.random.default_rng([cfg.seed, PROBE_STREAM])
         self.probe_picks = {split: draw(self.mixture, cfg.probe_windows, rng, split) for split in ("train", "val")}
         self.out = run.out
@@ -152,9 +169,12 @@ class Trainer:
         self._stop = False
         shares = ", ".join(f"{d} x{w:.2f}" for d, w in zip(self.mixture.domains, weights.tolist(), strict=True))
         size = sum(p.numel() for p in self.model.parameters()) / 1e6
-        note(f"advdex-train: recipe {run.recipe.name}, stage {cfg.stage}, {len(self.mixture.sources)} stores, "
-             f"domains {shares} (discriminator weights), {size:.2f}M parameters, {info.world} x {info.device}, "
-             f"{torch.get_num_threads()} threads, from step {self.step}", quiet=quiet)  # fmt: skip
+        note(
+            f"advdex-train: recipe {run.recipe.name}, stage {cfg.stage}, {len(self.mixture.sources)} stores, "
+            f"domains {shares} (discriminator weights), {size:.2f}M parameters, {info.world} x {info.device}, "
+            f"{torch.get_num_threads()} threads, from step {self.step}",
+            quiet=quiet,
+        )
 
     # ---- the loop -------------------------------------------------------------------------------------------
 
@@ -231,8 +251,13 @@ class Trainer:
         """One metrics.jsonl line: means over the steps since the last line (and over ranks), the current lr.
         samples_per_s counts the training steps only (waiting for data included, evaluation and saving not)."""
         keys = ("loss", "loss_mse", "loss_d", "disc_acc", "disc_balanced_acc", "grad_norm", "step_s", "data_wait_s")
-        means = dict(zip(keys, distributed.all_mean(self.info, [float(np.mean([r[k] for r in window])) for k in keys]),
-                         strict=True))  # fmt: skip
+        means = dict(
+            zip(
+                keys,
+                distributed.all_mean(self.info, [float(np.mean([r[k] for r in window])) for k in keys]),
+                strict=True,
+            )
+        )
         lrs = {group["name"]: group["lr"] for group in self.optimizer.param_groups}
         return {
             "step": self.step,
@@ -262,8 +287,11 @@ class Trainer:
         if not val["n"]:
             return {"val_loss_mse": None, "val_disc_acc": None, "probe_balanced_accuracy": None}
         probe = linear_probe(train["z"], train["domain"], val["z"], val["domain"])
-        return {"val_loss_mse": val["loss_mse"], "val_disc_acc": val["disc_acc"],
-                **(probe.to_metrics() if probe else {"probe_balanced_accuracy": None})}  # fmt: skip
+        return {
+            "val_loss_mse": val["loss_mse"],
+            "val_disc_acc": val["disc_acc"],
+            **(probe.to_metrics() if probe else {"probe_balanced_accuracy": None}),
+        }
 
     def _encode(self, picks: list[tuple[int, np.ndarray]]) -> dict:
         """z_t, domains and mean held-out losses of ``picks``, in batches of at most --batch windows."""
@@ -283,8 +311,13 @@ class Trainer:
         n = sum(len(d) for d in domain)
         if not n:
             return {"n": 0}
-        return {"n": n, "z": np.concatenate(z), "domain": np.concatenate(domain), "loss_mse": sum(mse) / n,
-                "disc_acc": sum(acc) / n}  # fmt: skip
+        return {
+            "n": n,
+            "z": np.concatenate(z),
+            "domain": np.concatenate(domain),
+            "loss_mse": sum(mse) / n,
+            "disc_acc": sum(acc) / n,
+        }
 
     def _save(self) -> None:
         if not self.info.main:
@@ -299,16 +332,29 @@ class Trainer:
             "world_size": self.info.world,
             **run.extra,
         }
-        checkpointing.write(self.out, self.model, ema=self.ema.state, extra_config=extra, metrics=self.metrics,
-                            optimizer=self.optimizer, scheduler=self.scheduler, step=self.step, seed=cfg.seed,
-                            world=self.info.world)  # fmt: skip
+        checkpointing.write(
+            self.out,
+            self.model,
+            ema=self.ema.state,
+            extra_config=extra,
+            metrics=self.metrics,
+            optimizer=self.optimizer,
+            scheduler=self.scheduler,
+            step=self.step,
+            seed=cfg.seed,
+            world=self.info.world,
+        )
         self.saved_step = self.step
 
 
 def _mixture_record(source) -> dict:
     attrs = source.store.attrs
-    return {"url": source.entry.resolved(), "weight": source.entry.weight, "jaas_version": attrs["jaas_version"],
-            "store_version": attrs["version"]}  # fmt: skip
+    return {
+        "url": source.entry.resolved(),
+        "weight": source.entry.weight,
+        "jaas_version": attrs["jaas_version"],
+        "store_version": attrs["version"],
+    }
 
 
 def _policy_dict(run: Run, init: AdvDexPolicy | None) -> dict:
@@ -321,8 +367,10 @@ def _policy_dict(run: Run, init: AdvDexPolicy | None) -> dict:
     if init is not None:
         for key, value in run.policy.items():
             if key not in NON_ARCHITECTURE and value != base[key]:
-                raise InputError(f"--init {run.init}: the checkpoint's architecture differs from this run's: {key} is "
-                                 f"{base[key]!r} there, {value!r} here (recipe {run.recipe.name})")  # fmt: skip
+                raise InputError(
+                    f"--init {run.init}: the checkpoint's architecture differs from this run's: {key} is "
+                    f"{base[key]!r} there, {value!r} here (recipe {run.recipe.name})"
+                )
     return {**base, **run.policy}
 
 
@@ -332,6 +380,8 @@ def _transfer(source: AdvDexPolicy, model: AdvDexPolicy, where: str, quiet: bool
     state = source.state_dict()
     if source.domains != model.domains:
         state = {k: v for k, v in state.items() if not k.startswith("discriminator.")}
-        note(f"note: --init {where}: domains {source.domains} -> {model.domains}; the discriminator starts afresh",
-             quiet=quiet)  # fmt: skip
+        note(
+            f"note: --init {where}: domains {source.domains} -> {model.domains}; the discriminator starts afresh",
+            quiet=quiet,
+        )
     model.load_state_dict(state, strict=False)

@@ -100,8 +100,11 @@ def open_mixture(
         if needs_images and not store.has_images:
             raise InputError(f"{store.url}: no data/image, but the policy's image backbone needs one image per frame")
     if len({s.fps for s in stores}) > 1:
-        note(f"note: the stores' frame rates differ ({sorted({s.fps for s in stores})} fps): a chunk of H frames "
-             "spans different durations", quiet=quiet)  # fmt: skip
+        note(
+            f"note: the stores' frame rates differ ({sorted({s.fps for s in stores})} fps): a chunk of H frames "
+            "spans different durations",
+            quiet=quiet,
+        )
     kept = []
     for entry, store in zip(entries, stores, strict=True):
         train, val = split_episodes(store.n_episodes, val_fraction, seed)

@@ -9,9 +9,16 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 
 from advdex_common.cli import stderr
 
-_SHOWN = (("loss_mse", "mse {:.4f}"), ("loss_d", "L_D {:.3f}"), ("disc_acc", "D acc {:.2f}"), ("lambda", "λ {:.3f}"),
-          ("lr", "lr {:.1e}"), ("grad_norm", "|g| {:.2f}"), ("samples_per_s", "{:.0f} samples/s"),
-          ("probe_balanced_accuracy", "probe {:.2f}"))  # fmt: skip
+_SHOWN = (
+    ("loss_mse", "mse {:.4f}"),
+    ("loss_d", "L_D {:.3f}"),
+    ("disc_acc", "D acc {:.2f}"),
+    ("lambda", "λ {:.3f}"),
+    ("lr", "lr {:.1e}"),
+    ("grad_norm", "|g| {:.2f}"),
+    ("samples_per_s", "{:.0f} samples/s"),
+    ("probe_balanced_accuracy", "probe {:.2f}"),
+)
 
 
 def describe(line: dict) -> str:
@@ -24,8 +31,14 @@ class TrainProgress:
         self.quiet, self.total = quiet, total
         self.bar = None
         if not quiet and stderr.is_terminal:
-            self.bar = Progress(TextColumn("train"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
-                                TextColumn("{task.fields[info]}"), console=stderr)  # fmt: skip
+            self.bar = Progress(
+                TextColumn("train"),
+                BarColumn(),
+                MofNCompleteColumn(),
+                TimeRemainingColumn(),
+                TextColumn("{task.fields[info]}"),
+                console=stderr,
+            )
             self.task = self.bar.add_task("train", total=total, completed=start, info="")
             self.bar.start()
 

@@ -24,9 +24,15 @@ from hand_metrics.procrustes import align
 THRESHOLDS_MM = np.linspace(0.0, 50.0, 100)
 _NOISE_MM = 1e-6  # errors below this count as 0 at the 0 mm threshold (float noise of an exact alignment)
 SCALARS = (
-    "d_ho_mm", "d_ho_init_mm", "mpjpe_mm", "mpjpe_ra_mm", "pa_mpjpe_mm", "mwte_mm", "mwte_step1_mm",
+    "d_ho_mm",
+    "d_ho_init_mm",
+    "mpjpe_mm",
+    "mpjpe_ra_mm",
+    "pa_mpjpe_mm",
+    "mwte_mm",
+    "mwte_step1_mm",
     "joint_angle_err_rad",
-)  # fmt: skip
+)
 PER_KEYPOINT = ("mpjpe_kp_mean_mm", "auc_0_50", "auc_0_50_pa")
 HEADLINE = SCALARS + PER_KEYPOINT
 # The hold-still hand never moves: its d_h-o is d_h-o init (up to the first frame's mask), which the summary has.

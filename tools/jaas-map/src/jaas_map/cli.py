@@ -85,15 +85,35 @@ def convert_command(
         raise InputError(f"--scale must be a positive number, got {scale}")
     if image_size is not None and image_size < 1:
         raise InputError(f"--image-size must be a positive number of pixels, got {image_size}")
-    lerobot_only = {"--mapping": mapping, "--camera": camera, "--urdf": urdf, "--ee-link": ee_link,
-                    "--actions action": actions == ActionSource.action or None}  # fmt: skip
+    lerobot_only = {
+        "--mapping": mapping,
+        "--camera": camera,
+        "--urdf": urdf,
+        "--ee-link": ee_link,
+        "--actions action": actions == ActionSource.action or None,
+    }
     misplaced = [name for name, value in lerobot_only.items() if value is not None]
     if source != "lerobot" and misplaced:
         raise InputError(f"{', '.join(misplaced)}: only with --from lerobot")
-    options = ConvertOptions(source=source, domain=domain, task=task, instruction=instruction, fps=fps,
-                             frame=frame.value, mapping=mapping, mano_pose=mano_pose.value, mano_model=mano_model,
-                             overwrite=overwrite, quiet=quiet, scale=scale, image_size=image_size, camera=camera,
-                             actions=actions.value, urdf=urdf, ee_link=ee_link)  # fmt: skip
+    options = ConvertOptions(
+        source=source,
+        domain=domain,
+        task=task,
+        instruction=instruction,
+        fps=fps,
+        frame=frame.value,
+        mapping=mapping,
+        mano_pose=mano_pose.value,
+        mano_model=mano_model,
+        overwrite=overwrite,
+        quiet=quiet,
+        scale=scale,
+        image_size=image_size,
+        camera=camera,
+        actions=actions.value,
+        urdf=urdf,
+        ee_link=ee_link,
+    )
     emit(convert(paths_from_args_or_stdin(inputs), out, options))
 
 

@@ -95,9 +95,16 @@ def _read_native_units(paths: list[str], options: ConvertOptions):
         for path in paths:
             if not is_lerobot_dir(Path(path)):
                 raise InputError(f"{path}: not a LeRobot data set directory (no meta/info.json)")
-            yield from read_lerobot(path, LeRobotOptions(mapping=options.mapping, camera=options.camera,
-                                                         actions=options.actions, urdf=options.urdf,
-                                                         ee_link=options.ee_link))  # fmt: skip
+            yield from read_lerobot(
+                path,
+                LeRobotOptions(
+                    mapping=options.mapping,
+                    camera=options.camera,
+                    actions=options.actions,
+                    urdf=options.urdf,
+                    ee_link=options.ee_link,
+                ),
+            )
         return
     embodiment = get_embodiment("mano" if options.source == "vitra" else options.source)
     suffix = EPISODE_SUFFIX.get(options.source, ".npz")
@@ -158,14 +165,26 @@ def convert(inputs: list[str], out: str | None, options: ConvertOptions) -> str:
     if fps is None:
         raise InputError(f"{first.path}: no 'fps' in the input; pass --fps N (frames per second)")
     n_points = None if first.object_points is None else len(first.object_points)
-    provenance = {"tool": "jaas-map", "version": __version__, "inputs": paths, "from": options.source,
-                  "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")}  # fmt: skip
+    provenance = {
+        "tool": "jaas-map",
+        "version": __version__,
+        "inputs": paths,
+        "from": options.source,
+        "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+    }
     resampled = 0
-    with StoreWriter(out, embodiment=first.embodiment.name, fps=fps, frame=options.frame,
-                     provenance=provenance, overwrite=options.overwrite) as writer:  # fmt: skip
+    with StoreWriter(
+        out,
+        embodiment=first.embodiment.name,
+        fps=fps,
+        frame=options.frame,
+        provenance=provenance,
+        overwrite=options.overwrite,
+    ) as writer:
         converted = ((source, to_episode(source, options, n_points)) for source in sources)
-        for source, episode in _with_progress((first, to_episode(first, options, n_points)), _prefetched(converted),
-                                              paths, options):  # fmt: skip
+        for source, episode in _with_progress(
+            (first, to_episode(first, options, n_points)), _prefetched(converted), paths, options
+        ):
             if options.fps is None and source.fps is not None and source.fps != fps:
                 raise InputError(f"{source.path}: fps {source.fps} differs from {fps} of {first.path}; pass --fps")
             if source.embodiment.name != first.embodiment.name:

@@ -63,9 +63,14 @@ def example_episode(fmt: str, seed: int = 0, frames: int = 40, image_size: int =
             else:
                 pose[:, k, 2] = closure * (1.2 if joint.endswith("1") else 1.0)
         pose += rng.normal(0, 0.01, pose.shape)
-        return {"global_orient": np.broadcast_to(orient, (frames, 3)).copy(), "hand_pose": pose.reshape(frames, 45),
-                "transl": wrist - np.array([0.0957, 0.0064, 0.0062]), "side": np.array("right"),
-                "tactile": (closure[:, None] * rng.uniform(0.5, 2.0, (1, 5))).astype(np.float32), **common}  # fmt: skip
+        return {
+            "global_orient": np.broadcast_to(orient, (frames, 3)).copy(),
+            "hand_pose": pose.reshape(frames, 45),
+            "transl": wrist - np.array([0.0957, 0.0064, 0.0062]),
+            "side": np.array("right"),
+            "tactile": (closure[:, None] * rng.uniform(0.5, 2.0, (1, 5))).astype(np.float32),
+            **common,
+        }
     hand = get_embodiment(fmt)
     joints = hand.lower + closure[:, None] * (hand.upper - hand.lower) * 0.8
     if fmt == "gripper":

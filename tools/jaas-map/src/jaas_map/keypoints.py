@@ -31,7 +31,12 @@ def store_keypoints(store: JaasStore) -> tuple[np.ndarray, np.ndarray]:
 def write_keypoints(store: JaasStore, out: str, overwrite: bool = False) -> str:
     """Write ``out`` (.npz): keypoints, valid, episode_ends, keypoint_names, hands; returns its path."""
     points, valid = store_keypoints(store)
-    arrays = {"keypoints": points, "valid": valid, "episode_ends": store.episode_ends,
-              "keypoint_names": np.array(KEYPOINT_NAMES), "hands": np.array(jaas.HANDS)}  # fmt: skip
+    arrays = {
+        "keypoints": points,
+        "valid": valid,
+        "episode_ends": store.episode_ends,
+        "keypoint_names": np.array(KEYPOINT_NAMES),
+        "hands": np.array(jaas.HANDS),
+    }
     write_npz(Path(out), arrays, overwrite, compressed=True)
     return out

@@ -64,7 +64,7 @@ def _scaled(source: SourceEpisode, scale: float) -> SourceEpisode:
         changes["object_points"] = source.object_points * scale
     if isinstance(source.embodiment, Mano):
         # the template's and the MANO model's J0 are in metres; one the file gave (``j0``, ``joints``) in its units
-        changes["embodiment"] = Mano({
-            side: j0 * scale if side in source.j0_from_file else j0 for side, j0 in source.embodiment.j0.items()
-        })  # fmt: skip
+        changes["embodiment"] = Mano(
+            {side: j0 * scale if side in source.j0_from_file else j0 for side, j0 in source.embodiment.j0.items()}
+        )
     return dataclasses.replace(source, **changes)

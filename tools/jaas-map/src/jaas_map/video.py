@@ -39,10 +39,30 @@ def decode_frames(path: str, times: np.ndarray, tolerance_s: float = LEROBOT_TOL
     first, last = float(times.min()), float(times.max())
     # trim, unlike select, ends the filter graph after the window, so ffmpeg stops decoding there
     window = f"trim=start={first - tolerance_s:.9f}:end={last + tolerance_s:.9f}"
-    command = [ffmpeg_exe(), "-nostdin", "-hide_banner", "-loglevel", "info", "-threads", "1",
-               "-noaccurate_seek", "-ss", f"{max(0.0, first - 1.0):.9f}", "-copyts", "-i", path,
-               "-vf", f"{window},showinfo", "-fps_mode", "passthrough",
-               "-f", "rawvideo", "-pix_fmt", "rgb24", "-"]  # fmt: skip
+    command = [
+        ffmpeg_exe(),
+        "-nostdin",
+        "-hide_banner",
+        "-loglevel",
+        "info",
+        "-threads",
+        "1",
+        "-noaccurate_seek",
+        "-ss",
+        f"{max(0.0, first - 1.0):.9f}",
+        "-copyts",
+        "-i",
+        path,
+        "-vf",
+        f"{window},showinfo",
+        "-fps_mode",
+        "passthrough",
+        "-f",
+        "rawvideo",
+        "-pix_fmt",
+        "rgb24",
+        "-",
+    ]
     try:
         done = subprocess.run(command, capture_output=True, check=False)
     except OSError as err:
@@ -79,9 +99,30 @@ class Mp4Writer:
     def __init__(self, path: str, height: int, width: int, fps: float):
         self.path, self.frames = path, 0
         self._log = tempfile.TemporaryFile()  # a file, not a pipe: a chatty ffmpeg cannot block on it
-        command = [ffmpeg_exe(), "-nostdin", "-hide_banner", "-loglevel", "error", "-y",
-                   "-f", "rawvideo", "-pix_fmt", "rgb24", "-s", f"{width}x{height}", "-r", f"{fps}", "-i", "-",
-                   *ENCODER, "-threads", "1", "-movflags", "+faststart", path]  # fmt: skip
+        command = [
+            ffmpeg_exe(),
+            "-nostdin",
+            "-hide_banner",
+            "-loglevel",
+            "error",
+            "-y",
+            "-f",
+            "rawvideo",
+            "-pix_fmt",
+            "rgb24",
+            "-s",
+            f"{width}x{height}",
+            "-r",
+            f"{fps}",
+            "-i",
+            "-",
+            *ENCODER,
+            "-threads",
+            "1",
+            "-movflags",
+            "+faststart",
+            path,
+        ]
         self._process = subprocess.Popen(command, stdin=subprocess.PIPE, stderr=self._log)
 
     def write(self, frames: np.ndarray) -> None:

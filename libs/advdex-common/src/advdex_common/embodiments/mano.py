@@ -21,16 +21,39 @@ from advdex_common.rotations import (
 from advdex_common.skeleton import j0 as template_j0
 
 MANO_JOINTS = (
-    "index1", "index2", "index3", "middle1", "middle2", "middle3",
-    "pinky1", "pinky2", "pinky3", "ring1", "ring2", "ring3", "thumb1", "thumb2", "thumb3",
-)  # fmt: skip
+    "index1",
+    "index2",
+    "index3",
+    "middle1",
+    "middle2",
+    "middle3",
+    "pinky1",
+    "pinky2",
+    "pinky3",
+    "ring1",
+    "ring2",
+    "ring3",
+    "thumb1",
+    "thumb2",
+    "thumb3",
+)
 _MANO_OF_JAAS = {
-    "thumb.cmc": "thumb1", "thumb.mcp": "thumb2", "thumb.ip": "thumb3",
-    "index.mcp": "index1", "index.pip": "index2", "index.dip": "index3",
-    "middle.mcp": "middle1", "middle.pip": "middle2", "middle.dip": "middle3",
-    "ring.mcp": "ring1", "ring.pip": "ring2", "ring.dip": "ring3",
-    "pinky.mcp": "pinky1", "pinky.pip": "pinky2", "pinky.dip": "pinky3",
-}  # fmt: skip
+    "thumb.cmc": "thumb1",
+    "thumb.mcp": "thumb2",
+    "thumb.ip": "thumb3",
+    "index.mcp": "index1",
+    "index.pip": "index2",
+    "index.dip": "index3",
+    "middle.mcp": "middle1",
+    "middle.pip": "middle2",
+    "middle.dip": "middle3",
+    "ring.mcp": "ring1",
+    "ring.pip": "ring2",
+    "ring.dip": "ring3",
+    "pinky.mcp": "pinky1",
+    "pinky.pip": "pinky2",
+    "pinky.dip": "pinky3",
+}
 # MANO_ORDER[k] = MANO joint index of JAAS joint k
 MANO_ORDER = np.array([MANO_JOINTS.index(_MANO_OF_JAAS[j]) for j in jaas.JOINTS])
 JAAS_ORDER = np.argsort(MANO_ORDER)  # JAAS joint index of MANO joint k

@@ -50,8 +50,14 @@ class NativeJoint:
 class MappedHand(Embodiment):
     """A hand or gripper whose joints map linearly onto JAAS slots."""
 
-    def __init__(self, name: str, joints: tuple[NativeJoint, ...], wrist_rotation: np.ndarray,
-                 wrist_xyz: np.ndarray, source: str = ""):  # fmt: skip
+    def __init__(
+        self,
+        name: str,
+        joints: tuple[NativeJoint, ...],
+        wrist_rotation: np.ndarray,
+        wrist_xyz: np.ndarray,
+        source: str = "",
+    ):
         self.name = name
         self.joints = joints
         self.source = source
@@ -78,8 +84,17 @@ class MappedHand(Embodiment):
                 self.mask[i] = True
         self.side_sign = {"right": np.ones(n_slots), "left": _mirror_signs()}
         # read-only: load_mapping hands the same instance to every caller of an unchanged file
-        for array in (self.lower, self.upper, self.gain, self.offset, self.mask, wrist_rotation, wrist_xyz,
-                      *self.wrist_in_canonical["left"], *self.side_sign.values()):  # fmt: skip
+        for array in (
+            self.lower,
+            self.upper,
+            self.gain,
+            self.offset,
+            self.mask,
+            wrist_rotation,
+            wrist_xyz,
+            *self.wrist_in_canonical["left"],
+            *self.side_sign.values(),
+        ):
             array.flags.writeable = False
 
     def hand_mask(self, side: str) -> np.ndarray:

@@ -97,13 +97,21 @@ def _copy_episodes(store: JaasStore, writer: StoreWriter, width: int, dropped: s
         native = low["native"][rows]
         if native.shape[1] < width:
             native = np.pad(native, ((0, 0), (0, width - native.shape[1])))
-        writer.add(Episode(
-            jaas=low["jaas"][rows], jaas_mask=low["jaas_mask"][rows], native=native,
-            domain=store.domains[e], task=store.tasks[e], instruction=store.instructions[e], origin=store.origins[e],
-            image=store.arrays.image[rows] if images else None,
-            tactile=low["tactile"][rows] if "tactile" in low else None,
-            object_points=points[e] if points is not None else None,
-            object_pose=low["object_pose"][rows] if "object_pose" in low else None,
-            action=action[rows] if with_actions else None,
-            action_mask=action_mask[rows] if with_actions else None,
-        ), store.episode_embodiments[e] if writer.mixed else None)  # fmt: skip
+        writer.add(
+            Episode(
+                jaas=low["jaas"][rows],
+                jaas_mask=low["jaas_mask"][rows],
+                native=native,
+                domain=store.domains[e],
+                task=store.tasks[e],
+                instruction=store.instructions[e],
+                origin=store.origins[e],
+                image=store.arrays.image[rows] if images else None,
+                tactile=low["tactile"][rows] if "tactile" in low else None,
+                object_points=points[e] if points is not None else None,
+                object_pose=low["object_pose"][rows] if "object_pose" in low else None,
+                action=action[rows] if with_actions else None,
+                action_mask=action_mask[rows] if with_actions else None,
+            ),
+            store.episode_embodiments[e] if writer.mixed else None,
+        )

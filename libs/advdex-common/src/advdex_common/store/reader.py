@@ -112,15 +112,20 @@ class JaasStore:
         if self.embodiment == MIXED:
             native = native[:, : self.attrs["native_dims"][self.episode_embodiments[e]]]
         return Episode(
-            jaas=a.jaas[rows], jaas_mask=a.jaas_mask[rows], native=native,
-            domain=self.domains[e], task=self.tasks[e], instruction=self.instructions[e], origin=self.origins[e],
+            jaas=a.jaas[rows],
+            jaas_mask=a.jaas_mask[rows],
+            native=native,
+            domain=self.domains[e],
+            task=self.tasks[e],
+            instruction=self.instructions[e],
+            origin=self.origins[e],
             image=a.image[rows] if a.image is not None else None,
             tactile=a.tactile[rows] if a.tactile is not None else None,
             object_points=a.object_points[e] if a.object_points is not None else None,
             object_pose=a.object_pose[rows] if a.object_pose is not None else None,
             action=a.action[rows] if a.action is not None else None,
             action_mask=a.action_mask[rows] if a.action_mask is not None else None,
-        )  # fmt: skip
+        )
 
     def verify(self) -> None:
         """Decode every chunk of every array and check every float is finite (``jaas-map validate``); InputError

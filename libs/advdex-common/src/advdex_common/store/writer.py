@@ -170,8 +170,10 @@ class StoreWriter:
         if self._closed:
             raise RuntimeError(f"StoreWriter for {self.url} is closed")
         if (embodiment is None) != (self._episode_embodiments is None):
-            raise RuntimeError(f"StoreWriter for {self.url}: a mixed store (native_dims) takes each episode's "
-                               "embodiment, another store none")  # fmt: skip
+            raise RuntimeError(
+                f"StoreWriter for {self.url}: a mixed store (native_dims) takes each episode's "
+                "embodiment, another store none"
+            )
         arrays = validate_episode(episode, f"{self.url}: episode {len(self._ends)}", self._tails)
         if not self._ends:
             self._tails = tails_of(arrays)
@@ -234,9 +236,13 @@ class StoreWriter:
             is_image, tail = field.name == "image", arrays[field.name].shape[1:]
             chunk = self._image_chunk if is_image else LOWDIM_CHUNK_FRAMES
             (images if is_image else lowdim)[field.name] = self._root.create_array(
-                field.path, shape=(0, *tail), dtype=field.dtype, chunks=(chunk, *tail),
-                compressors=(IMAGE_CODEC if is_image else LOWDIM_CODEC, CHECKSUM), config=WRITE_CONFIG,
-            )  # fmt: skip
+                field.path,
+                shape=(0, *tail),
+                dtype=field.dtype,
+                chunks=(chunk, *tail),
+                compressors=(IMAGE_CODEC if is_image else LOWDIM_CODEC, CHECKSUM),
+                config=WRITE_CONFIG,
+            )
         rows = LOWDIM_CHUNK_FRAMES * LOWDIM_BATCH_CHUNKS
         self._appenders = [_Appender(lowdim, rows, on_write=lambda b: self._stats.update(b["jaas"], b["jaas_mask"]))]
         if images:

@@ -264,8 +264,13 @@ def solver_sources() -> list[Path]:
     can move the solved postures, and a trial with them)."""
     common = Path(jaas.__file__).parent
     sim = Path(hand_spec.__code__.co_filename).parent
-    return [Path(__file__), Path(__file__).with_name("wrap.py"), *sorted(sim.glob("*.py")),
-            *sorted(common.glob("*.py")), *sorted((common / "embodiments").glob("*.py"))]  # fmt: skip
+    return [
+        Path(__file__),
+        Path(__file__).with_name("wrap.py"),
+        *sorted(sim.glob("*.py")),
+        *sorted(common.glob("*.py")),
+        *sorted((common / "embodiments").glob("*.py")),
+    ]
 
 
 def _cache_path(kind: str, embodiment: str) -> Path:
@@ -293,8 +298,11 @@ def solve_grip(embodiment: str) -> Grip:
             a = d / max(np.linalg.norm(d), 1e-9)
             c = (t + f) / 2
             below = c - (c @ a) * a  # the approach (wrist -> centre, across the axis) should be the palm normal
-            r = [[10 * (np.linalg.norm(d) - width), 2 * PALM_NORMAL @ a, 10 * max(depth - c @ PALM_NORMAL, 0.0)],
-                 20 * (below - (below @ PALM_NORMAL) * PALM_NORMAL), 0.02 * (v - seed)]  # fmt: skip
+            r = [
+                [10 * (np.linalg.norm(d) - width), 2 * PALM_NORMAL @ a, 10 * max(depth - c @ PALM_NORMAL, 0.0)],
+                20 * (below - (below @ PALM_NORMAL) * PALM_NORMAL),
+                0.02 * (v - seed),
+            ]
             if keep is not None:
                 centre, axis = keep
                 r += [10 * (c - centre), 0.5 * np.cross(a, axis)]
@@ -323,5 +331,6 @@ def solve_grip(embodiment: str) -> Grip:
         reached.append(round(float(np.linalg.norm(f - t)), 6))  # float32 joints: 0.08 is 0.0799999982
     reach = float(centre @ approach) - palm_depth(hand, approach)
     solved = [np.array(values[::-1]) for values in (reached, postures, midpoints, depths, spheres)]
-    return Grip(embodiment, solved[0], solved[1], centre, axis, approach, np.zeros(45), reach, squeeze(hand.model),
-                *solved[2:])  # fmt: skip
+    return Grip(
+        embodiment, solved[0], solved[1], centre, axis, approach, np.zeros(45), reach, squeeze(hand.model), *solved[2:]
+    )

@@ -198,8 +198,12 @@ def push_cube(p: Planner, info: dict, tries: int = 4) -> Rows:
         yield p.go(p.hand_at(start, yaw, fingers=closed), 0.7)
         yield p.go(p.hand_at(end, yaw, fingers=closed), max(1.0, np.linalg.norm(end - start) / 0.12))
         yield p.hold(0.3)
-        yield p.go(p.hand_at(start + [0, 0, 0.08], yaw, fingers=closed).but(
-            position=p.pose.position - np.r_[direction * 0.03, -0.08]), 0.7)  # fmt: skip
+        yield p.go(
+            p.hand_at(start + [0, 0, 0.08], yaw, fingers=closed).but(
+                position=p.pose.position - np.r_[direction * 0.03, -0.08]
+            ),
+            0.7,
+        )
 
 
 def press_button(p: Planner, info: dict, step: float = 0.004) -> Rows:
@@ -227,8 +231,9 @@ def pour_water(p: Planner, info: dict) -> Rows:
     centre and tilt it about the horizontal axis across the pinch, so its mouth turns toward the bowl."""
     bowl = np.asarray(info["bowl"]["pos"], float)
     body = info["target"]
-    yield from p.pick(body, info["target_object"], height=grasp_height(p, body, info["target_object"], 0.025),
-                      lift=0.16, power=False)  # fmt: skip
+    yield from p.pick(
+        body, info["target_object"], height=grasp_height(p, body, info["target_object"], 0.025), lift=0.16, power=False
+    )
     cup = p.points(body, info["target_object"])[:, :2].mean(0)
     toward = (bowl[:2] - cup) / np.linalg.norm(bowl[:2] - cup)
     yaw = np.arctan2(toward[1], toward[0])

@@ -27,8 +27,7 @@ class ScriptedPolicy:
     def __init__(self, context: PolicyContext, argument: str | None = None):
         missing = [t for t in context.tasks if t not in PLANS]
         if missing:
-            raise InputError(f"the scripted planner has no plan for {', '.join(missing)}; it plans "
-                             f"{', '.join(PLANS)}")  # fmt: skip
+            raise InputError(f"the scripted planner has no plan for {', '.join(missing)}; it plans {', '.join(PLANS)}")
         self.grip, self.wrap = grip(context.embodiment), wrap(context.embodiment)
         self.rng = np.random.default_rng(context.seed)
         self.env = None

@@ -97,8 +97,14 @@ class Planner:
         p = pose(self.env.model, self.env.data, body)
         return CATALOGUE[key or body].points @ Rotation.from_quat(p[3:], scalar_first=True).as_matrix().T + p[:3]
 
-    def hand_at(self, centre, yaw: float, aperture: float | None = None, turn: np.ndarray | None = None,
-                fingers: np.ndarray | None = None) -> HandPose:  # fmt: skip
+    def hand_at(
+        self,
+        centre,
+        yaw: float,
+        aperture: float | None = None,
+        turn: np.ndarray | None = None,
+        fingers: np.ndarray | None = None,
+    ) -> HandPose:
         """The hand pose putting the grip's centre at ``centre`` with its axis horizontal at ``yaw`` and its
         approach pointing down, then turned by ``turn`` (a world rotation about the centre). The centre is where
         the tips' midpoint is at the pose's aperture (``aperture``, else the current one unless ``fingers``)."""
@@ -134,8 +140,14 @@ class Planner:
         """How far the forearm (canonical +X) points forward (+x) at ``yaw``: lower is more natural."""
         return float(self.hand_at(np.zeros(3), yaw, turn=self.turn_of(yaw, side)).rotation[0, 0])
 
-    def grasp_of(self, points: np.ndarray, height: float | None = None, side: bool = False, palm_gap: float = PALM_GAP,
-                 around: np.ndarray | None = None) -> tuple[np.ndarray, float, float]:  # fmt: skip
+    def grasp_of(
+        self,
+        points: np.ndarray,
+        height: float | None = None,
+        side: bool = False,
+        palm_gap: float = PALM_GAP,
+        around: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, float, float]:
         """Where and how to pinch an object given its world points: (centre, yaw, width across the pinch). The
         centre is at the middle of the object's height (at least 1.2 cm up, at most 3 cm under its top, the palm
         at least ``palm_gap`` over the top) or at ``height``; the yaw makes the object narrowest across the
@@ -168,8 +180,9 @@ class Planner:
             raise RuntimeError(f"the object is wider than the {self.grip.embodiment} grip opens")
         return min(found, key=lambda f: f[0])[1]
 
-    def _pinch(self, band: np.ndarray, z: float, yaws, side: bool,
-               around: np.ndarray | None = None) -> tuple[np.ndarray, float, float] | None:  # fmt: skip
+    def _pinch(
+        self, band: np.ndarray, z: float, yaws, side: bool, around: np.ndarray | None = None
+    ) -> tuple[np.ndarray, float, float] | None:
         """The best pinch of one horizontal band of points at height z over ``yaws``, or None if none fits: the
         narrowest across, then the most natural, of those that come down clear of ``around``; if none does, the
         one that comes least far into the room kept round the hand, unless every one strikes something (then
@@ -244,8 +257,16 @@ class Planner:
 
     # ------------------------------------------------------------------ skills
 
-    def pick(self, body: str, key: str | None = None, lift: float = 0.12, height: float | None = None,
-             side: bool = False, power: bool | None = None, tries: int = 3) -> Rows:  # fmt: skip
+    def pick(
+        self,
+        body: str,
+        key: str | None = None,
+        lift: float = 0.12,
+        height: float | None = None,
+        side: bool = False,
+        power: bool | None = None,
+        tries: int = 3,
+    ) -> Rows:
         """Approach with the grip pre-shaped (from above, or with ``side`` from beside the object, coming in
         along the grip's approach), close, lift ``lift`` metres. A side grasp is a power grasp: the hand's wrap
         when it holds an object so wide (the fingers curl round it against the palm, the thumb closes on it from
@@ -364,8 +385,9 @@ class Planner:
         """Whether some of the object is within 4 cm of the grip centre (held, or pushed along the table)."""
         return bool(np.linalg.norm(self.points(body, key) - self.grip_centre(), axis=1).min() < 0.04)
 
-    def place(self, body: str, xy, floor: float, over: float, key: str | None = None, drop: float = 0.015,
-              tries: int = 3) -> Rows:  # fmt: skip
+    def place(
+        self, body: str, xy, floor: float, over: float, key: str | None = None, drop: float = 0.015, tries: int = 3
+    ) -> Rows:
         """Carry the held object over ``xy`` with its bottom ``over`` metres up (slowly: the grip is only as
         strong as the hand), put it over ``xy`` again from where it hangs in the grip now, lower it until its
         bottom is ``drop`` above ``floor``, open, retreat up. An object dropped on the way, or not lifted by the

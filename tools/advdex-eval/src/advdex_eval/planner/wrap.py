@@ -148,8 +148,9 @@ def solve_wrap(embodiment: str) -> Wrap:
     lo, hi = np.r_[lower, -0.15, -0.6], np.r_[upper, 0.0, 0.6]
 
     def solve(radius, start):
-        return least_squares(residuals, np.clip(start, lo, hi), bounds=(lo, hi), args=(radius,),
-                             diff_step=1e-3, ftol=1e-6, xtol=1e-6)  # fmt: skip
+        return least_squares(
+            residuals, np.clip(start, lo, hi), bounds=(lo, hi), args=(radius,), diff_step=1e-3, ftol=1e-6, xtol=1e-6
+        )
 
     widest = np.linalg.pinv(matrix) @ grip(embodiment).fingers[-1]  # the pinch's thumb, opposed
     starts = [np.r_[thumb, xc, 0.0] for thumb in (seed, widest) for xc in STARTS]
@@ -174,5 +175,12 @@ def solve_wrap(embodiment: str) -> Wrap:
         touches = rho[thumb] - radius - surface.tip_radius["thumb"] < TOUCH
         closes.append(bool(touches and height[thumb] <= np.delete(height, thumb).max() + THUMB_REACH + TOUCH))
         centres.append(centre), axes.append(axis)
-    return Wrap(embodiment, RADII.copy(), np.array(fingers), np.array(centres), np.array(axes),
-                np.array(lowest), np.array(closes))  # fmt: skip
+    return Wrap(
+        embodiment,
+        RADII.copy(),
+        np.array(fingers),
+        np.array(centres),
+        np.array(axes),
+        np.array(lowest),
+        np.array(closes),
+    )

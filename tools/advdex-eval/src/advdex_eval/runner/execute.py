@@ -26,15 +26,30 @@ def trial_seed(spec) -> int:
 
 def trial_fields(trial: Trial) -> dict:
     spec = trial.spec
-    return {"index": trial.index, "task": spec.task, "trial": trial.number, "region": int(spec.region),
-            "seed": int(spec.seed), "variant": spec.variant}  # fmt: skip
+    return {
+        "index": trial.index,
+        "task": spec.task,
+        "trial": trial.number,
+        "region": int(spec.region),
+        "seed": int(spec.seed),
+        "variant": spec.variant,
+    }
 
 
 def error_record(trial: Trial, reason: str, wall_s: float | None = None) -> dict:
     """The record of a trial that did not finish: a crash, a hang, an exception."""
-    return {**trial_fields(trial), "status": "error", "success": False, "steps": None, "time": None,
-            "reason": reason, "wall_s": wall_s, "clipped_steps": None, "clipped_by": None,
-            "limit_ratio_max": None}  # fmt: skip
+    return {
+        **trial_fields(trial),
+        "status": "error",
+        "success": False,
+        "steps": None,
+        "time": None,
+        "reason": reason,
+        "wall_s": wall_s,
+        "clipped_steps": None,
+        "clipped_by": None,
+        "limit_ratio_max": None,
+    }
 
 
 def clip_fields(clippings: list) -> dict:
@@ -43,8 +58,11 @@ def clip_fields(clippings: list) -> dict:
     several; limits that clipped none are left out), and the largest requested / allowed ratio of any step and
     limit (over 1: clipped; 0 without steps)."""
     by_limit = Counter(kind for c in clippings for kind, ratio in c._asdict().items() if ratio > 1.0)
-    return {"clipped_steps": sum(bool(c.clipped) for c in clippings), "clipped_by": dict(by_limit),
-            "limit_ratio_max": round(float(max((max(c) for c in clippings), default=0.0)), 3)}  # fmt: skip
+    return {
+        "clipped_steps": sum(bool(c.clipped) for c in clippings),
+        "clipped_by": dict(by_limit),
+        "limit_ratio_max": round(float(max((max(c) for c in clippings), default=0.0)), 3),
+    }
 
 
 def checked_action(action) -> tuple[np.ndarray, np.ndarray]:
@@ -64,9 +82,16 @@ def checked_action(action) -> tuple[np.ndarray, np.ndarray]:
     return chunk, mask
 
 
-def run_trial(env, policy, trial: Trial, *, replan: int, time_limit_s: float | None = None,
-              watch: Callable[[object], None] | None = None,
-              perturb: Perturbation = Perturbation()) -> dict:  # fmt: skip
+def run_trial(
+    env,
+    policy,
+    trial: Trial,
+    *,
+    replan: int,
+    time_limit_s: float | None = None,
+    watch: Callable[[object], None] | None = None,
+    perturb: Perturbation = Perturbation(),
+) -> dict:
     """Run one trial on ``env`` (a TaskEnv); ``time_limit_s`` shortens the task's limit; ``watch(env)`` is called
     after the reset and after every control step (to record a video); ``perturb`` executes the policy's commands
     with a drifting offset while ``env.command`` keeps the policy's own (``runner.perturb``). Returns the trial's
@@ -105,6 +130,13 @@ def run_trial(env, policy, trial: Trial, *, replan: int, time_limit_s: float | N
                 break
     if not steps:
         success, reason = env.success()
-    return {**trial_fields(trial), "status": "success" if success else "failure", "success": bool(success),
-            "steps": steps, "time": round(float(observation["time"]), 6), "reason": None if success else reason,
-            "wall_s": round(time.perf_counter() - start, 3), **clip_fields(clippings)}  # fmt: skip
+    return {
+        **trial_fields(trial),
+        "status": "success" if success else "failure",
+        "success": bool(success),
+        "steps": steps,
+        "time": round(float(observation["time"]), 6),
+        "reason": None if success else reason,
+        "wall_s": round(time.perf_counter() - start, 3),
+        **clip_fields(clippings),
+    }

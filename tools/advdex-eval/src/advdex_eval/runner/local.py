@@ -33,9 +33,16 @@ class EnvCache:
         if task != self.task:
             self.close()
             c = self.config
-            self.env = self.factory(task, embodiment=c.embodiment, variant=c.variant, image_size=c.image_size,
-                                    control_hz=c.control_hz, physics_hz=c.physics_hz, render=self.render,
-                                    grasp_margin=c.grasp_margin)  # fmt: skip
+            self.env = self.factory(
+                task,
+                embodiment=c.embodiment,
+                variant=c.variant,
+                image_size=c.image_size,
+                control_hz=c.control_hz,
+                physics_hz=c.physics_hz,
+                render=self.render,
+                grasp_margin=c.grasp_margin,
+            )
             self.task = task
         return self.env
 
@@ -75,8 +82,15 @@ def run_one(envs: EnvCache, policy, trial: Trial, config: WorkerConfig, camera=N
         watcher.begin(trial)
         watch = watcher if recorder is None else (lambda env: (recorder(env), watcher(env)))
     try:
-        record = run_trial(envs.get(trial.spec.task), policy, trial, replan=config.replan,
-                           time_limit_s=config.time_limit_s, watch=watch, perturb=config.perturb)  # fmt: skip
+        record = run_trial(
+            envs.get(trial.spec.task),
+            policy,
+            trial,
+            replan=config.replan,
+            time_limit_s=config.time_limit_s,
+            watch=watch,
+            perturb=config.perturb,
+        )
         if watcher is not None:
             record |= watcher.finish(record)
     except Exception as err:

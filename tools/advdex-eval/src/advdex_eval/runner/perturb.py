@@ -39,8 +39,9 @@ class Perturber:
 
     def __init__(self, settings: Perturbation, seed: int):
         self.settings, self.rng = settings, np.random.default_rng(seed)
-        self.sigma = settings.scale * np.array([settings.wrist_m] * 3 + [settings.wrist_rad] * 3
-                                               + [settings.finger_rad] * 45)  # fmt: skip
+        self.sigma = settings.scale * np.array(
+            [settings.wrist_m] * 3 + [settings.wrist_rad] * 3 + [settings.finger_rad] * 45
+        )
         self.offset = self.sigma * self.rng.standard_normal(len(self.sigma))  # stationary from the first step
 
     def step(self) -> np.ndarray:

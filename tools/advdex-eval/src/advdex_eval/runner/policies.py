@@ -105,8 +105,10 @@ class ReplayPolicy:
         self.episodes = {t: [e for e, et in enumerate(self.store.tasks) if et == t] for t in context.tasks}
         missing = [t for t, found in self.episodes.items() if not found]
         if missing:
-            raise InputError(f"{url}: no episode of task {', '.join(missing)} to replay; the store has "
-                             f"{', '.join(sorted(set(self.store.tasks))) or 'no episodes'}")  # fmt: skip
+            raise InputError(
+                f"{url}: no episode of task {', '.join(missing)} to replay; the store has "
+                f"{', '.join(sorted(set(self.store.tasks))) or 'no episodes'}"
+            )
         origins = [SimOrigin.parse(text) for text in self.store.origins]
         self.by_origin = {origin: e for e, origin in enumerate(origins) if origin is not None}
         self.dt = 1.0 / context.control_hz

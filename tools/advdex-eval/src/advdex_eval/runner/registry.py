@@ -69,8 +69,9 @@ def resolve_policy(text: str) -> PolicySpec:
     name, colon, argument = text.partition(":")
     entry = POLICIES.get(name)
     if entry is None:
-        raise InputError(f"unknown policy {text!r} (no such name or checkpoint directory); expected "
-                         f"{', '.join(policy_names())}")  # fmt: skip
+        raise InputError(
+            f"unknown policy {text!r} (no such name or checkpoint directory); expected {', '.join(policy_names())}"
+        )
     if (colon or argument) if entry.argument is None else not argument:
         form = name if entry.argument is None else f"{name}:{entry.argument}"
         raise InputError(f"--policy {text!r}: expected {form}")

@@ -33,8 +33,13 @@ def wilson(successes: int, n: int, z: float = Z95) -> list[float] | None:
 def rate(records: list[dict]) -> dict:
     """Success rate, counts and Wilson 95% interval of some trials; errors count as failures."""
     n, k = len(records), sum(bool(r["success"]) for r in records)
-    return {"success_rate": k / n if n else None, "n_trials": n, "n_success": k,
-            "n_error": sum(r["status"] == "error" for r in records), "ci95": wilson(k, n)}  # fmt: skip
+    return {
+        "success_rate": k / n if n else None,
+        "n_trials": n,
+        "n_success": k,
+        "n_error": sum(r["status"] == "error" for r in records),
+        "ci95": wilson(k, n),
+    }
 
 
 def clip_counts(records: list[dict]) -> dict:
@@ -42,22 +47,41 @@ def clip_counts(records: list[dict]) -> dict:
     of the steps run, and the trials with any. Only records that counted them take part (not errors, nor the
     records of a version before the limits)."""
     counted = [r for r in records if r.get("clipped_steps") is not None]
-    return {"clipped_steps": sum(r["clipped_steps"] for r in counted), "n_steps": sum(r["steps"] for r in counted),
-            "n_clipped_trials": sum(r["clipped_steps"] > 0 for r in counted)}  # fmt: skip
+    return {
+        "clipped_steps": sum(r["clipped_steps"] for r in counted),
+        "n_steps": sum(r["steps"] for r in counted),
+        "n_clipped_trials": sum(r["clipped_steps"] > 0 for r in counted),
+    }
 
 
-def summarize(records: list[dict], run: dict, tasks: list[str], *, n_planned: int, plan_size: int,
-              shard: str | None, interrupted: bool, wall_s: float | None = None) -> dict:  # fmt: skip
+def summarize(
+    records: list[dict],
+    run: dict,
+    tasks: list[str],
+    *,
+    n_planned: int,
+    plan_size: int,
+    shard: str | None,
+    interrupted: bool,
+    wall_s: float | None = None,
+) -> dict:
     """The summary JSON of the records of one run (or of merged shards)."""
     by_task = {t: [r for r in records if r["task"] == t] for t in tasks}
     return {
-        "format": FORMAT, "version": VERSION, **{k: run[k] for k in RUN_KEYS},
-        "shard": shard, "plan_size": plan_size, "n_planned": n_planned, "n_done": len(records),
-        "complete": len(records) == n_planned, "interrupted": interrupted,
+        "format": FORMAT,
+        "version": VERSION,
+        **{k: run[k] for k in RUN_KEYS},
+        "shard": shard,
+        "plan_size": plan_size,
+        "n_planned": n_planned,
+        "n_done": len(records),
+        "complete": len(records) == n_planned,
+        "interrupted": interrupted,
         "tasks": {t: {**rate(rs), **clip_counts(rs)} for t, rs in by_task.items()},
         "overall": {**rate(records), **clip_counts(records), "n_tasks": len(tasks)},
-        "trials_file": TRIALS, "wall_s": wall_s,
-    }  # fmt: skip
+        "trials_file": TRIALS,
+        "wall_s": wall_s,
+    }
 
 
 def _percent(x: float | None) -> str:
@@ -66,16 +90,26 @@ def _percent(x: float | None) -> str:
 
 def _rows(summary: dict) -> list[tuple[str, ...]]:
     items = [*summary["tasks"].items(), ("overall", summary["overall"])]
-    return [(name, f"{s['n_success']}/{s['n_trials']}", _percent(s["success_rate"]),
-             "n/a" if s["ci95"] is None else f"[{_percent(s['ci95'][0])}, {_percent(s['ci95'][1])}]",
-             str(s["n_error"]), f"{s['clipped_steps']}/{s['n_steps']}") for name, s in items]  # fmt: skip
+    return [
+        (
+            name,
+            f"{s['n_success']}/{s['n_trials']}",
+            _percent(s["success_rate"]),
+            "n/a" if s["ci95"] is None else f"[{_percent(s['ci95'][0])}, {_percent(s['ci95'][1])}]",
+            str(s["n_error"]),
+            f"{s['clipped_steps']}/{s['n_steps']}",
+        )
+        for name, s in items
+    ]
 
 
 def _title(summary: dict) -> str:
     done = "" if summary["complete"] else f", {summary['n_done']} of {summary['n_planned']} trials"
     shard = f", shard {summary['shard']}" if summary["shard"] else ""
-    return (f"advdex-eval trials: {summary['policy']} on {summary['embodiment']} "
-            f"(seed {summary['seed']}, variant {summary['variant']}{shard}{done})")  # fmt: skip
+    return (
+        f"advdex-eval trials: {summary['policy']} on {summary['embodiment']} "
+        f"(seed {summary['seed']}, variant {summary['variant']}{shard}{done})"
+    )
 
 
 COLUMNS = ("task", "success", "rate", "95% CI (Wilson)", "errors", "clipped steps")
@@ -184,24 +218,36 @@ def merge(sources: list[str], out: Path) -> tuple[dict, list[dict], list[str]]:
     for root, summary, rows in loaded:
         for key in (*RUN_KEYS, "plan_size"):
             if summary.get(key) != first.get(key):
-                raise InputError(f"{root} and {first_root} are not shards of one run: {key} is "
-                                 f"{summary.get(key)!r} vs {first.get(key)!r}")  # fmt: skip
+                raise InputError(
+                    f"{root} and {first_root} are not shards of one run: {key} is "
+                    f"{summary.get(key)!r} vs {first.get(key)!r}"
+                )
         if list(summary["tasks"]) != list(first["tasks"]):
             raise InputError(f"{root} and {first_root} are not shards of one run: tasks differ")
         for r in rows:
             if r["index"] in records:
-                raise InputError(f"trial {r['index']} ({r['task']} #{r['trial']}) is in both {owner[r['index']]} and "
-                                 f"{root}; merge each shard once")  # fmt: skip
+                raise InputError(
+                    f"trial {r['index']} ({r['task']} #{r['trial']}) is in both {owner[r['index']]} and "
+                    f"{root}; merge each shard once"
+                )
             if r.get("video"):
                 r = {**r, "video": os.path.relpath(root / r["video"], out)}
             records[r["index"]], owner[r["index"]] = r, root
     rows = [records[i] for i in sorted(records)]
-    summary = summarize(rows, first, list(first["tasks"]), n_planned=first["plan_size"],
-                        plan_size=first["plan_size"], shard=None,
-                        interrupted=any(s["interrupted"] for _, s, _ in loaded))  # fmt: skip
+    summary = summarize(
+        rows,
+        first,
+        list(first["tasks"]),
+        n_planned=first["plan_size"],
+        plan_size=first["plan_size"],
+        shard=None,
+        interrupted=any(s["interrupted"] for _, s, _ in loaded),
+    )
     summary["merged_from"] = [str(root) for root, _, _ in loaded]
     warnings = []
     if not summary["complete"]:
-        warnings.append(f"warning: {summary['plan_size'] - len(rows)} of {summary['plan_size']} trials are missing "
-                        "from the shards given; the summary is incomplete")  # fmt: skip
+        warnings.append(
+            f"warning: {summary['plan_size'] - len(rows)} of {summary['plan_size']} trials are missing "
+            "from the shards given; the summary is incomplete"
+        )
     return summary, rows, warnings

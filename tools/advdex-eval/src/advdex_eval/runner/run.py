@@ -22,9 +22,20 @@ class Outcome:
     interrupted: bool
 
 
-def evaluate(trials: list[Trial], run: dict, tasks: list[str], config: WorkerConfig, out: Path, *, workers: int,
-             timeout_s: float, plan_size: int, shard: str | None = None, overwrite: bool = False,
-             quiet: bool = False) -> Outcome:  # fmt: skip
+def evaluate(
+    trials: list[Trial],
+    run: dict,
+    tasks: list[str],
+    config: WorkerConfig,
+    out: Path,
+    *,
+    workers: int,
+    timeout_s: float,
+    plan_size: int,
+    shard: str | None = None,
+    overwrite: bool = False,
+    quiet: bool = False,
+) -> Outcome:
     """Run ``trials`` (a plan, or one shard of a plan of ``plan_size``) and write ``out``: trials.jsonl,
     summary.json and, when ``config.video``, videos/. ``run`` holds the summary's run fields (policy, seed,
     embodiment, variant, trials_per_task, settings)."""
@@ -44,6 +55,14 @@ def evaluate(trials: list[Trial], run: dict, tasks: list[str], config: WorkerCon
     except BaseException:
         results.discard()
         raise
-    summary = summarize(results.records, run, tasks, n_planned=len(trials), plan_size=plan_size, shard=shard,
-                        interrupted=interrupted, wall_s=round(time.perf_counter() - start, 2))  # fmt: skip
+    summary = summarize(
+        results.records,
+        run,
+        tasks,
+        n_planned=len(trials),
+        plan_size=plan_size,
+        shard=shard,
+        interrupted=interrupted,
+        wall_s=round(time.perf_counter() - start, 2),
+    )
     return Outcome(summary, results.finish(summary), interrupted)

@@ -60,8 +60,16 @@ def write_video(frames: list[np.ndarray], stem: Path, fps: float) -> Path:
 
     def write(tmp: Path) -> None:
         if mp4:
-            iio.imwrite(tmp, video, plugin="FFMPEG", fps=fps, codec="libx264", quality=7,
-                        macro_block_size=1, ffmpeg_log_level="error")  # fmt: skip
+            iio.imwrite(
+                tmp,
+                video,
+                plugin="FFMPEG",
+                fps=fps,
+                codec="libx264",
+                quality=7,
+                macro_block_size=1,
+                ffmpeg_log_level="error",
+            )
         else:
             iio.imwrite(tmp, video, extension=".gif", duration=1000.0 / fps, loop=0)
 

@@ -177,10 +177,15 @@ def run_pool(trials: list[Trial], config: WorkerConfig, workers: int, timeout_s:
             for w in pool:
                 if w.ready and w.trial is None and pending:
                     w.send(pending.popleft())
-            limits = [w.since + (timeout_s if w.ready else STARTUP_TIMEOUT_S) for w in pool
-                      if w.trial is not None or not w.ready]  # fmt: skip
-            wait([w.conn for w in pool] + [w.process.sentinel for w in pool],
-                 timeout=max(0.0, min(limits) - time.monotonic()) if limits else None)  # fmt: skip
+            limits = [
+                w.since + (timeout_s if w.ready else STARTUP_TIMEOUT_S)
+                for w in pool
+                if w.trial is not None or not w.ready
+            ]
+            wait(
+                [w.conn for w in pool] + [w.process.sentinel for w in pool],
+                timeout=max(0.0, min(limits) - time.monotonic()) if limits else None,
+            )
             for k, w in enumerate(pool):
                 record, replace = _check(w, timeout_s)
                 if record is not None:

@@ -111,8 +111,14 @@ class HandModel:
         once and not limited (``drive`` is the low-level controller)."""
         self._set_target(data, self._targets_of(native))
 
-    def drive(self, model: mujoco.MjModel, data: mujoco.MjData, native, steps: int,
-              margin: Callable[[mujoco.MjData, np.ndarray], np.ndarray] | None = None) -> Clipping:  # fmt: skip
+    def drive(
+        self,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        native,
+        steps: int,
+        margin: Callable[[mujoco.MjData, np.ndarray], np.ndarray] | None = None,
+    ) -> Clipping:
         """Run ``steps`` physics steps driving the hand to ``native`` as a robot's low-level controller does (one
         control step of TaskEnv): the command is limited to what the arm and the finger actuators can do in the
         step (``self.limits``), then the targets ramp from the last command to the limited one in COMMAND_UPDATES

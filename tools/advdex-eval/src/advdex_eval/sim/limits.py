@@ -80,10 +80,14 @@ class MotionLimits:
         reach = self.finger_speeds * period
         clipping = Clipping(
             wrist_speed=float(max(norm(linear) / arm.speed, norm(angular) / arm.angular_speed)),
-            wrist_acceleration=float(max(norm(linear - velocity[:3]) / (arm.acceleration * period),
-                                         norm(angular - velocity[3:]) / (arm.angular_acceleration * period))),
+            wrist_acceleration=float(
+                max(
+                    norm(linear - velocity[:3]) / (arm.acceleration * period),
+                    norm(angular - velocity[3:]) / (arm.angular_acceleration * period),
+                )
+            ),
             finger_speed=float((np.abs(u1 - u0) / reach).max(initial=0.0)),
-        )  # fmt: skip
+        )
         if max(clipping.wrist_speed, clipping.wrist_acceleration) > 1.0:
             linear = limit_velocity(linear, velocity[:3], arm.speed, arm.acceleration * period)
             angular = limit_velocity(angular, velocity[3:], arm.angular_speed, arm.angular_acceleration * period)

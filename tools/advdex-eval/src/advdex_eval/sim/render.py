@@ -85,8 +85,9 @@ class OffscreenRenderer:
         if index < 0:
             raise ValueError(f"the model has no camera {camera!r}")
         self.camera.fixedcamid = index
-        mujoco.mjv_updateScene(self.model, data, self.option, None, self.camera, mujoco.mjtCatBit.mjCAT_ALL.value,
-                               self.scene)  # fmt: skip
+        mujoco.mjv_updateScene(
+            self.model, data, self.option, None, self.camera, mujoco.mjtCatBit.mjCAT_ALL.value, self.scene
+        )
 
     def render(self) -> np.ndarray:
         """(size, size, 3) uint8: the scene last updated, drawn into this renderer's own framebuffer."""

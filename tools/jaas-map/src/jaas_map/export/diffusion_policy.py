@@ -52,9 +52,12 @@ def _write_data(root: zarr.Group, store: JaasStore) -> None:
         image = name == "image"
         chunk = IMAGE_CHUNK_FRAMES if image else LOWDIM_CHUNK_FRAMES
         written = root.create_array(
-            f"data/{name}", shape=array.shape, dtype=array.dtype, chunks=(min(chunk, array.shape[0]), *array.shape[1:]),
+            f"data/{name}",
+            shape=array.shape,
+            dtype=array.dtype,
+            chunks=(min(chunk, array.shape[0]), *array.shape[1:]),
             compressors=IMAGE_COMPRESSOR if image else LOWDIM_COMPRESSOR,
-        )  # fmt: skip
+        )
         for start in range(0, array.shape[0], COPY_FRAMES):
             written[start : start + COPY_FRAMES] = array[start : start + COPY_FRAMES]
 
@@ -62,8 +65,12 @@ def _write_data(root: zarr.Group, store: JaasStore) -> None:
 def _write_meta(root: zarr.Group, store: JaasStore) -> None:
     ends = store.episode_ends.astype(np.int64)
     root.create_array("meta/episode_ends", data=ends, chunks=(len(ends),), compressors=LOWDIM_COMPRESSOR)
-    labels = {"episode_domain": store.domains, "episode_task": store.tasks,
-              "episode_instruction": store.instructions, "episode_origin": store.origins}  # fmt: skip
+    labels = {
+        "episode_domain": store.domains,
+        "episode_task": store.tasks,
+        "episode_instruction": store.instructions,
+        "episode_origin": store.origins,
+    }
     if store.episode_embodiments:
         labels["episode_embodiment"] = store.episode_embodiments
     for name, values in labels.items():

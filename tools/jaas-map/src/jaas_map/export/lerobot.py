@@ -34,16 +34,38 @@ DATA_PATH = "data/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet"
 VIDEO_PATH = "videos/{video_key}/chunk-{chunk_index:03d}/file-{file_index:03d}.mp4"
 EPISODES_PATH = "meta/episodes/chunk-000/file-000.parquet"
 LEROBOT_DEFAULTS = {"chunks_size": 1000, "data_files_size_in_mb": 100, "video_files_size_in_mb": 200}
-INDEX_FEATURES = {"timestamp": "float32", "frame_index": "int64", "episode_index": "int64", "index": "int64",
-                  "task_index": "int64"}  # fmt: skip
+INDEX_FEATURES = {
+    "timestamp": "float32",
+    "frame_index": "int64",
+    "episode_index": "int64",
+    "index": "int64",
+    "task_index": "int64",
+}
 # the pandas metadata lerobot's ``tasks.to_parquet`` writes: ``pd.read_parquet`` gives the task strings as index
-TASKS_PANDAS = {"index_columns": ["task"], "column_indexes": [{"name": None, "field_name": None,
-                "pandas_type": "unicode", "numpy_type": "object", "metadata": {"encoding": "UTF-8"}}],
-                "columns": [{"name": "task_index", "field_name": "task_index", "pandas_type": "int64",
-                             "numpy_type": "int64", "metadata": None},
-                            {"name": "task", "field_name": "task", "pandas_type": "unicode",
-                             "numpy_type": "object", "metadata": None}],
-                "attributes": {}, "creator": {"library": "pyarrow", "version": pa.__version__}}  # fmt: skip
+TASKS_PANDAS = {
+    "index_columns": ["task"],
+    "column_indexes": [
+        {
+            "name": None,
+            "field_name": None,
+            "pandas_type": "unicode",
+            "numpy_type": "object",
+            "metadata": {"encoding": "UTF-8"},
+        }
+    ],
+    "columns": [
+        {
+            "name": "task_index",
+            "field_name": "task_index",
+            "pandas_type": "int64",
+            "numpy_type": "int64",
+            "metadata": None,
+        },
+        {"name": "task", "field_name": "task", "pandas_type": "unicode", "numpy_type": "object", "metadata": None},
+    ],
+    "attributes": {},
+    "creator": {"library": "pyarrow", "version": pa.__version__},
+}
 
 
 def export_lerobot(store: JaasStore, out: str, overwrite: bool = False) -> str:
@@ -62,11 +84,19 @@ def export_lerobot(store: JaasStore, out: str, overwrite: bool = False) -> str:
         _write_episodes(root, store, tasks, fps)
         stats = {name: _stats(columns[name]) for name, f in features.items() if f["dtype"] == "float32"}
         (root / "meta" / "stats.json").write_text(json.dumps(stats, indent=2))
-        info = {"codebase_version": CODEBASE_VERSION, "robot_type": store.embodiment,
-                "total_episodes": store.n_episodes, "total_frames": store.n_frames, "total_tasks": len(tasks),
-                **LEROBOT_DEFAULTS, "fps": int(fps) if fps.is_integer() else fps,
-                "splits": {"train": f"0:{store.n_episodes}"}, "data_path": DATA_PATH,
-                "video_path": VIDEO_PATH if store.has_images else None, "features": features}  # fmt: skip
+        info = {
+            "codebase_version": CODEBASE_VERSION,
+            "robot_type": store.embodiment,
+            "total_episodes": store.n_episodes,
+            "total_frames": store.n_frames,
+            "total_tasks": len(tasks),
+            **LEROBOT_DEFAULTS,
+            "fps": int(fps) if fps.is_integer() else fps,
+            "splits": {"train": f"0:{store.n_episodes}"},
+            "data_path": DATA_PATH,
+            "video_path": VIDEO_PATH if store.has_images else None,
+            "features": features,
+        }
         (root / "meta" / "info.json").write_text(json.dumps(info, indent=4))
     return out
 
@@ -89,12 +119,20 @@ def _frame_columns(store: JaasStore, fps: float) -> tuple[dict[str, np.ndarray],
     for name, array in (("observation.tactile", "tactile"), ("observation.object_pose", "object_pose")):
         if getattr(store.arrays, array) is not None:
             columns[name] = (store.load(array).astype(np.float32), None)
-    features = {name: {"dtype": "bool" if values.dtype == bool else "float32", "shape": [values.shape[1]],
-                       "names": names} for name, (values, names) in columns.items()}  # fmt: skip
+    features = {
+        name: {"dtype": "bool" if values.dtype == bool else "float32", "shape": [values.shape[1]], "names": names}
+        for name, (values, names) in columns.items()
+    }
     out = {name: values for name, (values, _) in columns.items()}
-    out.update({"timestamp": (frame_index / fps).astype(np.float32), "frame_index": frame_index,
-                "episode_index": episode, "index": np.arange(store.n_frames),
-                "task_index": episode_task[episode]})  # fmt: skip
+    out.update(
+        {
+            "timestamp": (frame_index / fps).astype(np.float32),
+            "frame_index": frame_index,
+            "episode_index": episode,
+            "index": np.arange(store.n_frames),
+            "task_index": episode_task[episode],
+        }
+    )
     features.update({name: {"dtype": dtype, "shape": [1], "names": None} for name, dtype in INDEX_FEATURES.items()})
     return out, features
 
@@ -117,10 +155,21 @@ def _write_video(store: JaasStore, root: Path, fps: float) -> dict:
     for e in range(store.n_episodes):
         writer.write(store.arrays.image[store.episode_slice(e)])
     writer.close()
-    info = {"video.height": height, "video.width": width, **ENCODER_INFO, "video.fps": fps,
-            "video.channels": channels, "has_audio": False, "is_depth_map": False}  # fmt: skip
-    return {"dtype": "video", "shape": [height, width, channels], "names": ["height", "width", "channels"],
-            "info": info}  # fmt: skip
+    info = {
+        "video.height": height,
+        "video.width": width,
+        **ENCODER_INFO,
+        "video.fps": fps,
+        "video.channels": channels,
+        "has_audio": False,
+        "is_depth_map": False,
+    }
+    return {
+        "dtype": "video",
+        "shape": [height, width, channels],
+        "names": ["height", "width", "channels"],
+        "info": info,
+    }
 
 
 def _write_parquet(path: Path, columns: dict[str, np.ndarray | list]) -> None:
@@ -146,14 +195,25 @@ def _write_episodes(root: Path, store: JaasStore, tasks: list[str], fps: float) 
     starts = np.concatenate([[0], ends[:-1]])
     n = store.n_episodes
     zeros = [0] * n
-    columns = {"episode_index": list(range(n)), "tasks": [[text] for text in store.instructions],
-               "length": (ends - starts).tolist(), "data/chunk_index": zeros, "data/file_index": zeros,
-               "dataset_from_index": starts.tolist(), "dataset_to_index": ends.tolist()}  # fmt: skip
+    columns = {
+        "episode_index": list(range(n)),
+        "tasks": [[text] for text in store.instructions],
+        "length": (ends - starts).tolist(),
+        "data/chunk_index": zeros,
+        "data/file_index": zeros,
+        "dataset_from_index": starts.tolist(),
+        "dataset_to_index": ends.tolist(),
+    }
     if store.has_images:
         prefix = f"videos/{CAMERA}/"
-        columns.update({prefix + "chunk_index": zeros, prefix + "file_index": zeros,
-                        prefix + "from_timestamp": (starts / fps).tolist(),
-                        prefix + "to_timestamp": (ends / fps).tolist()})  # fmt: skip
+        columns.update(
+            {
+                prefix + "chunk_index": zeros,
+                prefix + "file_index": zeros,
+                prefix + "from_timestamp": (starts / fps).tolist(),
+                prefix + "to_timestamp": (ends / fps).tolist(),
+            }
+        )
     columns.update({"meta/episodes/chunk_index": zeros, "meta/episodes/file_index": zeros})
     _write_parquet(root / EPISODES_PATH, columns)
 
@@ -161,5 +221,10 @@ def _write_episodes(root: Path, store: JaasStore, tasks: list[str], fps: float) 
 def _stats(values: np.ndarray) -> dict[str, list]:
     """LeRobot's per-feature statistics (``meta/stats.json``) over every frame."""
     values = values.astype(np.float64)
-    return {"min": values.min(0).tolist(), "max": values.max(0).tolist(), "mean": values.mean(0).tolist(),
-            "std": values.std(0).tolist(), "count": [len(values)]}  # fmt: skip
+    return {
+        "min": values.min(0).tolist(),
+        "max": values.max(0).tolist(),
+        "mean": values.mean(0).tolist(),
+        "std": values.std(0).tolist(),
+        "count": [len(values)],
+    }

@@ -138,8 +138,10 @@ def _arm_wrist(where: str, arm: ArmChain, arm_joints: dict, elements: _Elements)
     unknown = sorted(set(arm_joints) - set(arm.joint_names))
     missing = [j for j in arm.joint_names if j not in arm_joints]
     if unknown or missing:
-        raise InputError(f"{where}.arm_joints: the chain of {arm.urdf} to the end effector has joints "
-                         f"{', '.join(arm.joint_names)}; unknown {unknown}, not mapped {missing}")  # fmt: skip
+        raise InputError(
+            f"{where}.arm_joints: the chain of {arm.urdf} to the end effector has joints "
+            f"{', '.join(arm.joint_names)}; unknown {unknown}, not mapped {missing}"
+        )
     angles = np.column_stack([elements(arm_joints[j], j)[:, 0] for j in arm.joint_names])
     return arm.wrist_pose(angles)
 
@@ -149,8 +151,10 @@ def _same_layout(dataset: LeRobotDataset, column: str, width: int, names: list[s
     values = dataset.column(column, f"{dataset.root}: --actions action")
     action_names = dataset.element_names(column)
     if values.shape[1] != width or (names and action_names and list(names) != list(action_names)):
-        raise InputError(f"{dataset.root}: --actions action needs {column!r} in the layout of {state!r} "
-                         f"({width} elements {names}), got {values.shape[1]} {action_names}")  # fmt: skip
+        raise InputError(
+            f"{dataset.root}: --actions action needs {column!r} in the layout of {state!r} "
+            f"({width} elements {names}), got {values.shape[1]} {action_names}"
+        )
     return values
 
 

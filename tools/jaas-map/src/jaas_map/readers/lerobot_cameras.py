@@ -31,8 +31,10 @@ def pick_camera(dataset: LeRobotDataset, camera: str | None) -> str | None:
         found = ", ".join(cameras) or "none"
         raise InputError(f"{dataset.root}: no camera feature {camera!r} for --camera; the data set has {found}")
     if len(cameras) > 1:
-        raise InputError(f"{dataset.root}: {len(cameras)} camera features ({', '.join(cameras)}); "
-                         f"pick one with --camera NAME, or --camera none")  # fmt: skip
+        raise InputError(
+            f"{dataset.root}: {len(cameras)} camera features ({', '.join(cameras)}); "
+            f"pick one with --camera NAME, or --camera none"
+        )
     return next(iter(cameras), None)
 
 

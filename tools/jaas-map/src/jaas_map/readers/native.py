@@ -40,8 +40,9 @@ def read_native(path: str, hand: MappedHand) -> SourceEpisode:
         missing = ", ".join(actions[side] for side in keys if side not in present)
         raise InputError(f"{path}: has commanded actions for some hands but not {missing}; give them for every hand")
     action = _pair(npz, actions, hand, frames) if present else None
-    return SourceEpisode(path=path, embodiment=hand, native=native, hands=tuple(keys), action=action,
-                         **read_streams(npz, frames))  # fmt: skip
+    return SourceEpisode(
+        path=path, embodiment=hand, native=native, hands=tuple(keys), action=action, **read_streams(npz, frames)
+    )
 
 
 def _pair(npz: NpzInput, keys: dict[str, str], hand: MappedHand, frames: int | None) -> np.ndarray:

@@ -56,8 +56,15 @@ class NpzInput:
         return float(value.reshape(()).item())
 
 
-def check_array(path: str, key: str, value: np.ndarray, trailing: tuple[int, ...], frames: int | None = None,
-                *, angles: bool = False) -> np.ndarray:  # fmt: skip
+def check_array(
+    path: str,
+    key: str,
+    value: np.ndarray,
+    trailing: tuple[int, ...],
+    frames: int | None = None,
+    *,
+    angles: bool = False,
+) -> np.ndarray:
     """A float64 copy of a (T, *trailing) numeric array that is finite, of the right shape, and in radians."""
     if value.dtype.kind not in "iuf":
         raise InputError(f"{path}: {key!r} must be numeric, got dtype {value.dtype}")
