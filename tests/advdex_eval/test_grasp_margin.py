@@ -15,16 +15,17 @@ import json
 import mujoco
 import numpy as np
 import pytest
-from advdex_eval.tasks.base import home_native
-from tests.jaas_map.conftest import run
+from tests.conftest import invoke
 
 from advdex_common import jaas
 from advdex_common.embodiments.base import wrist_to_jaas
 from advdex_common.errors import InputError
+from advdex_eval.cli import main
 from advdex_eval.env import TaskEnv
 from advdex_eval.sim import HandModel, hand_spec
 from advdex_eval.sim.grasp_margin import GraspMargin, closing_directions, finger_of_bodies, jaas_gains
 from advdex_eval.tasks import protocol
+from advdex_eval.tasks.scene import home_native
 
 FLEXING = {  # the controls with a closing direction, and the direction
     "dexh13": {
@@ -175,10 +176,27 @@ def test_a_bad_margin_is_an_input_error():
 
 
 def test_trials_records_the_margin_in_its_settings(tmp_path):
-    result = run(
-        "advdex-eval trials --policy random --tasks press_button --embodiment mano --trials 1 --image-size 16 "
-        "--time-limit 0.3 --grasp-margin 0.25 --json --quiet",
-        tmp_path,
-        check=True,
+    code, out, err = invoke(
+        main,
+        "trials",
+        "--policy",
+        "random",
+        "--tasks",
+        "press_button",
+        "--embodiment",
+        "mano",
+        "--trials",
+        "1",
+        "--image-size",
+        "16",
+        "--time-limit",
+        "0.3",
+        "--grasp-margin",
+        "0.25",
+        "--out",
+        tmp_path / "r",
+        "--json",
+        "--quiet",
     )
-    assert json.loads(result.stdout)["settings"]["grasp_margin"] == 0.25
+    assert code == 0, err
+    assert json.loads(out)["settings"]["grasp_margin"] == 0.25
