@@ -29,8 +29,8 @@ python - "$out" <<'PY'
 import json, sys
 from pathlib import Path
 out = Path(sys.argv[1])
-print("| recipe | step | loss_mse | lambda | disc_acc | probe balanced acc (chance) | val_loss_mse |")
-print("|---|--:|--:|--:|--:|--:|--:|")
+print("| recipe | step | loss_mse | lambda | disc_acc | probe balanced acc (chance) | 95% over episodes (n) | val_loss_mse |")
+print("|---|--:|--:|--:|--:|--:|--:|--:|")
 for recipe in ("ours", "no-adv"):
     merged = {}
     for line in (out / recipe / "metrics.jsonl").read_text().splitlines():
@@ -42,5 +42,6 @@ for recipe in ("ours", "no-adv"):
             continue
         print(f"| {recipe} | {step} | {fmt(row.get('loss_mse'))} | {fmt(row.get('lambda'))} | "
               f"{fmt(row.get('disc_acc'))} | {fmt(row.get('probe_balanced_accuracy'))} "
-              f"({fmt(row.get('probe_chance'))}) | {fmt(row.get('val_loss_mse'))} |")
+              f"({fmt(row.get('probe_chance'))}) | {fmt(row.get('probe_ci_low'))}-{fmt(row.get('probe_ci_high'))} "
+              f"({row.get('probe_n_heldout_episodes', '-')}) | {fmt(row.get('val_loss_mse'))} |")
 PY

@@ -15,7 +15,7 @@ from advdex_train import distributed
 from advdex_train.cli import main
 from advdex_train.config import MixtureEntry, TrainConfig, parse_sets
 from advdex_train.data import draw, prepare
-from advdex_train.diagnostics import linear_probe, silhouette
+from advdex_train.diagnostics import episode_interval, linear_probe, silhouette
 from advdex_train.mixture import UNUSED_DOMAIN, open_mixture
 from advdex_train.optim import lr_factor
 from advdex_train.recipes import RECIPES, Recipe, get_recipe
@@ -126,6 +126,28 @@ def test_probe_and_pad():
     assert silhouette(separable, d) > 0.2 and abs(silhouette(noise, d)) < 0.05
     binary = linear_probe(noise[::2], d[::2] % 2, noise[1::2], d[1::2] % 2)
     assert math.isclose(binary.proxy_a_distance, 2 * (1 - 2 * (1 - binary.balanced_accuracy)))  # K = 2: classic
+
+
+def test_probe_interval_resamples_episodes_not_windows():
+    """Each episode's windows are all right or all wrong (as neighbouring frames are): the interval over 8
+    episodes is wide and covers chance for a probe that is right on half of them, however many windows each
+    has; over 200 such episodes it narrows around the estimate. Fewer than two episodes: no interval."""
+    rng = np.random.default_rng(0)
+
+    def episodes(n: int, windows: int = 64):
+        truth = np.repeat(np.arange(n) % 2, windows)  # two domains, alternating episodes
+        right = np.repeat(rng.permutation(np.arange(n) % 2 == 0), windows)  # half the episodes right
+        return truth, np.where(right, truth, 1 - truth), np.repeat(np.arange(n), windows)
+
+    low, high = episode_interval(*episodes(8))
+    assert low < 0.5 < high and high - low > 0.4
+    low, high = episode_interval(*episodes(200))
+    assert low < 0.5 < high and high - low < 0.2
+    truth, predicted, _ = episodes(4)
+    assert episode_interval(truth, predicted, np.zeros(len(truth), int)) == (None, None)
+    noise, d = rng.normal(size=(256, 4)), np.repeat([0, 1], 128)
+    result = linear_probe(noise, d, noise, d, groups_test=np.repeat(np.arange(8), 32))
+    assert result.n_heldout_episodes == 8 and result.ci_low <= result.balanced_accuracy <= result.ci_high
 
 
 def test_fsspec_store_url(tmp_path):

@@ -1,10 +1,15 @@
 """Invariance diagnostics of the cognition token z_t: a fresh linear probe trained on frozen features and scored
-on held-out episodes (balanced accuracy, proxy A-distance), and the silhouette score of the domain clusters.
+on held-out episodes (balanced accuracy, proxy A-distance, and a 95% interval from resampling whole held-out
+episodes), and the silhouette score of the domain clusters.
 
 A discriminator at chance does not prove invariance; a probe that cannot beat chance on held-out episodes is
 the stronger evidence. For K domains the proxy A-distance generalises 2 (1 - 2 err) as
 ``2 (1 - K / (K - 1) * err)`` with err = 1 - balanced accuracy: 0 at chance, 2 when the domains separate
-perfectly (negative when the probe is worse than chance)."""
+perfectly (negative when the probe is worse than chance).
+
+Windows of one episode are not independent (neighbouring frames look alike), so the interval resamples
+episodes, not windows (a cluster bootstrap): with a handful of held-out episodes it is wide, and a figure below
+chance whose interval covers chance says nothing about the features."""
 
 from __future__ import annotations
 
@@ -19,6 +24,9 @@ from sklearn.preprocessing import StandardScaler
 from threadpoolctl import threadpool_limits
 
 
+BOOTSTRAP_DRAWS = 1000
+
+
 @dataclass(frozen=True)
 class ProbeResult:
     balanced_accuracy: float
@@ -26,16 +34,25 @@ class ProbeResult:
     chance: float  # 1 / K, the balanced accuracy of a probe that knows nothing
     n_train: int
     n_heldout: int
+    n_heldout_episodes: int | None = None  # the groups the interval resamples (None: no groups given)
+    ci_low: float | None = None  # 2.5% and 97.5% quantiles of the balanced accuracy over resampled episodes
+    ci_high: float | None = None
 
     def to_metrics(self, prefix: str = "probe_") -> dict:
         return {f"{prefix}{k}": v for k, v in self.__dict__.items()}
 
 
 def linear_probe(
-    z_train: np.ndarray, d_train: np.ndarray, z_test: np.ndarray, d_test: np.ndarray
+    z_train: np.ndarray,
+    d_train: np.ndarray,
+    z_test: np.ndarray,
+    d_test: np.ndarray,
+    groups_test: np.ndarray | None = None,
+    seed: int = 0,
 ) -> ProbeResult | None:
-    """Fit a standardised multinomial logistic regression on (z_train, d_train), score it on the held-out set.
-    None when either set has fewer than two domains (nothing to tell apart)."""
+    """Fit a standardised multinomial logistic regression on (z_train, d_train), score it on the held-out set;
+    with ``groups_test`` (the held-out windows' episode ids), also the episode-resampled 95% interval. None
+    when either set has fewer than two domains (nothing to tell apart)."""
     classes = np.unique(d_train)
     if len(classes) < 2 or len(np.unique(d_test)) < 2:
         return None
@@ -45,9 +62,40 @@ def linear_probe(
     with warnings.catch_warnings(), single_threaded():
         warnings.simplefilter("ignore")  # convergence warnings on tiny probe sets
         probe.fit(z_train, d_train)
-        accuracy = float(balanced_accuracy_score(d_test, probe.predict(z_test)))
+        predicted = probe.predict(z_test)
+        accuracy = float(balanced_accuracy_score(d_test, predicted))
     k = len(classes)
-    return ProbeResult(accuracy, 2 * (1 - k / (k - 1) * (1 - accuracy)), 1 / k, len(d_train), len(d_test))
+    interval = {}
+    if groups_test is not None:
+        groups = np.asarray(groups_test)[keep]
+        low, high = episode_interval(d_test, predicted, groups, seed)
+        interval = {"n_heldout_episodes": len(np.unique(groups)), "ci_low": low, "ci_high": high}
+    return ProbeResult(accuracy, 2 * (1 - k / (k - 1) * (1 - accuracy)), 1 / k, len(d_train), len(d_test), **interval)
+
+
+def episode_interval(
+    truth: np.ndarray, predicted: np.ndarray, groups: np.ndarray, seed: int = 0
+) -> tuple[float | None, float | None]:
+    """The 95% interval of the balanced accuracy when whole groups (episodes) are drawn with replacement; draws
+    that miss a domain altogether are skipped (balanced accuracy needs every domain). (None, None) with fewer
+    than two groups."""
+    names, index = np.unique(groups, return_inverse=True)
+    if len(names) < 2:
+        return None, None
+    members = [np.flatnonzero(index == g) for g in range(len(names))]
+    rng = np.random.default_rng(seed)
+    domains = np.unique(truth)
+    found = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # a resample may lack a predicted class
+        for _ in range(BOOTSTRAP_DRAWS):
+            rows = np.concatenate([members[g] for g in rng.integers(len(members), size=len(members))])
+            if len(np.unique(truth[rows])) == len(domains):
+                found.append(balanced_accuracy_score(truth[rows], predicted[rows]))
+    if not found:
+        return None, None
+    low, high = np.quantile(found, [0.025, 0.975])
+    return float(low), float(high)
 
 
 def silhouette(z: np.ndarray, domains: np.ndarray, seed: int = 0, max_samples: int = 5000) -> float | None:

@@ -101,13 +101,15 @@ def tsne_figure(path: str, out: str, *, seed: int, overwrite: bool) -> dict:
     if len(np.unique(groups)) >= 2:
         split = GroupShuffleSplit(n_splits=1, test_size=HELDOUT_FRACTION, random_state=seed)
         train, test = next(split.split(z, domain, groups))
-        probe = linear_probe(z[train], domain[train], z[test], domain[test])
+        probe = linear_probe(z[train], domain[train], z[test], domain[test], groups[test], seed)
     summary = {
         "plot": str(target),
         "points": len(z),
         "silhouette": silhouette(z, domain, seed=seed),
         "probe_balanced_accuracy": probe.balanced_accuracy if probe else None,
         "probe_chance": probe.chance if probe else None,
+        "probe_ci": [probe.ci_low, probe.ci_high] if probe else None,
+        "probe_heldout_episodes": probe.n_heldout_episodes if probe else None,
         "proxy_a_distance": probe.proxy_a_distance if probe else None,
     }
     shown = np.random.default_rng(seed).permutation(len(z))[:TSNE_MAX_POINTS]
@@ -129,8 +131,16 @@ def tsne_figure(path: str, out: str, *, seed: int, overwrite: bool) -> dict:
 
 
 def caption(summary: dict) -> str:
-    """'silhouette 0.12, held-out probe 0.61 (chance 0.25)', with n/a where a number is undefined."""
+    """'silhouette 0.12, held-out probe 0.61 (chance 0.25, 95% 0.48-0.72 over 9 episodes)', with n/a where a
+    number is undefined."""
     sil = "n/a" if summary["silhouette"] is None else f"{summary['silhouette']:.3f}"
     acc = summary["probe_balanced_accuracy"]
-    probe = "n/a" if acc is None else f"{acc:.3f} (chance {summary['probe_chance']:.3f})"
+    probe = "n/a" if acc is None else f"{acc:.3f} (chance {summary['probe_chance']:.3f}{interval(summary)})"
     return f"silhouette {sil}, held-out probe balanced accuracy {probe}"
+
+
+def interval(summary: dict) -> str:
+    low, high = summary.get("probe_ci") or (None, None)
+    if low is None:
+        return ""
+    return f", 95% {low:.3f}-{high:.3f} over {summary['probe_heldout_episodes']} episodes"

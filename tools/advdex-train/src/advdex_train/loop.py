@@ -286,7 +286,7 @@ class Trainer:
         train, val = found["train"], found["val"]
         if not val["n"]:
             return {"val_loss_mse": None, "val_disc_acc": None, "probe_balanced_accuracy": None}
-        probe = linear_probe(train["z"], train["domain"], val["z"], val["domain"])
+        probe = linear_probe(train["z"], train["domain"], val["z"], val["domain"], val["group"], cfg.seed)
         return {
             "val_loss_mse": val["loss_mse"],
             "val_disc_acc": val["disc_acc"],
@@ -297,6 +297,9 @@ class Trainer:
         """z_t, domains and mean held-out losses of ``picks``, in batches of at most --batch windows."""
         z, domain, mse, acc = [], [], [], []
         size, step = self.model.config.image_size, self.cfg.batch
+        # an episode's id across the mixture: its index after the episodes of the sources before its own
+        offsets = np.cumsum([0] + [source.store.n_episodes for source in self.mixture.sources])
+        group = [offsets[k] + pairs[:, 0] for k, pairs in picks]
         for k, pairs in picks:
             for start in range(0, len(pairs), step):
                 batch = read_windows(self.mixture, [(k, pairs[start : start + step])], size)
@@ -315,6 +318,7 @@ class Trainer:
             "n": n,
             "z": np.concatenate(z),
             "domain": np.concatenate(domain),
+            "group": np.concatenate(group),
             "loss_mse": sum(mse) / n,
             "disc_acc": sum(acc) / n,
         }
