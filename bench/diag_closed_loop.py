@@ -8,10 +8,13 @@ it succeeds. ``jaas-map --from dexh13`` turns the folder into a store to train o
 ``oracle-store`` / ``oracle-trials`` (is it localisation?): a copy of a store whose state carries the target
 object's position in the left wrist's translation slots (unused by a right hand), and closed-loop trials whose
 state is given that position from the simulator. A policy trained so knows where the target is without vision.
+With ``--full`` the state also carries the target's yaw (cos and sin of 1, 2 and 4 times it: the symmetries of
+the catalogue's shapes) and the box's position, in the free left-hand slots 57-64: everything the scripted
+planner reads of the scene, so what is left to learn is the motion itself.
 
     uv run python bench/diag_closed_loop.py takeover CKPT STORE OUT_DIR [--rounds 1] [--kmin 5] [--kmax 50]
-    uv run python bench/diag_closed_loop.py oracle-store STORE OUT_STORE
-    uv run python bench/diag_closed_loop.py oracle-trials CKPT [--trials 20] [--origins STORE]
+    uv run python bench/diag_closed_loop.py oracle-store STORE OUT_STORE [--full]
+    uv run python bench/diag_closed_loop.py oracle-trials CKPT [--trials 20] [--origins STORE] [--full]
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ import numpy as np
 import zarr
 
 ORACLE = slice(54, 57)  # left.wrist translation: free in a right-hand store
+FULL_ORACLE = slice(54, 65)  # + the target's yaw features (6) and the box's x, y: left-hand slots
 STEP = 8  # chunk steps executed per call, as trials --replan 8
 
 
@@ -86,13 +90,28 @@ class FromSwitch:
         self.count += 1
 
 
+def oracle_features(target_pose: np.ndarray, box_xy: np.ndarray | None) -> np.ndarray:
+    """The oracle slots' values: the target's position, then with the box's (x, y) (``--full``) the target's
+    yaw as cos / sin of 1, 2 and 4 times it, and the box's position."""
+    if box_xy is None:
+        return np.asarray(target_pose[:3], np.float32)
+    w, x, y, z = np.asarray(target_pose[3:7], float)
+    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    turns = np.array([1, 2, 4]) * yaw
+    return np.concatenate([target_pose[:3], np.stack([np.cos(turns), np.sin(turns)], 1).ravel(), box_xy]).astype(
+        np.float32
+    )
+
+
 class Oracle:
-    """A checkpoint policy whose state carries the target's position (ORACLE slots), from the simulator."""
+    """A checkpoint policy whose state carries the target's position (ORACLE slots), or with ``full`` its
+    position, yaw and the box's position (FULL_ORACLE), from the simulator."""
 
     needs_image = True
 
-    def __init__(self, inner):
-        self.inner = inner
+    def __init__(self, inner, full: bool = False):
+        self.inner, self.full = inner, full
+        self.slots = FULL_ORACLE if full else ORACLE
 
     def reseed(self, seed: int) -> None:
         self.inner.reseed(seed)
@@ -105,7 +124,9 @@ class Oracle:
 
     def act(self, observation):
         state, mask = np.array(observation["state"], np.float32), np.array(observation["state_mask"], bool)
-        state[ORACLE], mask[ORACLE] = self.env.object_pose(self.env.info["target"])[:3], True
+        box = np.asarray(self.env.info["receptacle"]["pos"], float)[:2] if self.full else None
+        state[self.slots] = oracle_features(self.env.object_pose(self.env.info["target"]), box)
+        mask[self.slots] = True
         seen = {**{k: observation[k] for k in ("image", "instruction", "time")}, "state": state, "state_mask": mask}
         chunk, chunk_mask = self.inner.act(seen)
         chunk_mask = np.array(chunk_mask)
@@ -152,13 +173,37 @@ def takeover(args) -> None:
     print(f"kept {kept} of {args.rounds * len(plan)} takeovers in {args.out}")
 
 
+def box_positions(store_url: str) -> list[np.ndarray]:
+    """The box's (x, y) in each episode of a store of grasp_single demonstrations, from its initial state."""
+    from advdex_common.store import open_store
+    from advdex_eval.env import TaskEnv
+    from advdex_eval.replay import replay_plan
+
+    plan, variant = replay_plan(open_store(store_url), None)
+    env = TaskEnv(plan[0].spec.task, embodiment="dexh13", variant=variant, render=False)
+    boxes = []
+    for trial in plan:
+        env.reset(trial.spec)
+        boxes.append(np.asarray(env.info["receptacle"]["pos"], float)[:2])
+    env.close()
+    return boxes
+
+
 def oracle_store(args) -> None:
+    from advdex_common.store import open_store
+
+    slots = FULL_ORACLE if args.full else ORACLE
+    boxes = box_positions(args.store) if args.full else None
+    ends = open_store(args.store).episode_ends
     with tempfile.TemporaryDirectory() as tmp:
         copy = Path(tmp) / "copy.jaas.zarr"
         shutil.copytree(args.store, copy)
         data = zarr.open_group(str(copy), mode="r+")["data"]
         jaas, mask, pose = data["jaas"][:], data["jaas_mask"][:], data["object_pose"][:]
-        jaas[:, ORACLE], mask[:, ORACLE] = pose[:, :3], True
+        for e, (start, end) in enumerate(zip([0, *ends[:-1]], ends, strict=True)):
+            for t in range(int(start), int(end)):
+                jaas[t, slots] = oracle_features(pose[t], None if boxes is None else boxes[e])
+        mask[:, slots] = True
         data["jaas"][:], data["jaas_mask"][:] = jaas, mask
         # merge rewrites the store with its stats recomputed over the new slots
         subprocess.run(["jaas-map", "merge", str(copy), "--out", str(args.out)], check=True, stdout=subprocess.DEVNULL)
@@ -179,7 +224,7 @@ def oracle_trials(args) -> None:
     else:
         variant = "default"
         plan = build_plan([args.task], args.trials, lambda t: registry.protocol(t, seed=0, variant=variant))
-    policy = Oracle(policies(args.ckpt, args.task))
+    policy = Oracle(policies(args.ckpt, args.task), full=args.full)
     env = TaskEnv(args.task, embodiment="dexh13", variant=variant, image_size=args.image_size)
     wins = 0
     for trial in plan:
@@ -201,8 +246,10 @@ def main() -> None:
     p.add_argument("--image-size", type=int, default=48)
     p = commands.add_parser("oracle-store")
     p.add_argument("store"), p.add_argument("out", type=Path)
+    p.add_argument("--full", action="store_true", help="also the target's yaw and the box's position")
     p = commands.add_parser("oracle-trials")
     p.add_argument("ckpt")
+    p.add_argument("--full", action="store_true", help="a checkpoint trained on an oracle-store --full store")
     p.add_argument("--trials", type=int, default=20)
     p.add_argument("--origins", help="a store: its episodes' initial states instead of the protocol")
     p.add_argument("--task", default="grasp_single")
