@@ -12,6 +12,12 @@ With ``--full`` the state also carries the target's yaw (cos and sin of 1, 2 and
 the catalogue's shapes) and the box's position, in the free left-hand slots 57-64: everything the scripted
 planner reads of the scene, so what is left to learn is the motion itself.
 
+``perturbed-replay`` (how precise must a command be?): each demonstration's recorded commands replayed from its
+own initial state, open loop, as recorded and perturbed: the fingers' commands a fraction less closed (towards
+the first frame's), a constant horizontal wrist offset (a direction drawn per demonstration), independent wrist
+noise per step, and a one-step lag; the last command is held for 4 s after the recording ends.
+
+    uv run python bench/diag_closed_loop.py perturbed-replay DEMO_DIR [--demos 10]
     uv run python bench/diag_closed_loop.py takeover CKPT STORE OUT_DIR [--rounds 1] [--kmin 5] [--kmax 50]
     uv run python bench/diag_closed_loop.py oracle-store STORE OUT_STORE [--full]
     uv run python bench/diag_closed_loop.py oracle-trials CKPT [--trials 20] [--origins STORE] [--full]
@@ -235,6 +241,54 @@ def oracle_trials(args) -> None:
     print(f"success {wins}/{len(plan)}")
 
 
+PERTURBATIONS = [("as recorded", {})]
+PERTURBATIONS += [(f"fingers {a:.0%} less closed", {"open": a}) for a in (0.1, 0.2, 0.3)]
+PERTURBATIONS += [(f"wrist offset {d * 100:g} cm", {"offset": d}) for d in (0.005, 0.01, 0.02)]
+PERTURBATIONS += [(f"wrist noise {s * 100:g} cm per step", {"noise": s}) for s in (0.005, 0.01)]
+PERTURBATIONS += [("one-step lag", {"lag": 1})]
+SETTLE_STEPS = 40  # control steps the last command is held after the recording ends
+
+
+def perturbed(commands: np.ndarray, how: dict, rng: np.random.Generator) -> np.ndarray:
+    """(T, D) native DexH13 commands (wrist position 0:3, axis-angle 3:6, joints 6:) perturbed as ``how`` says."""
+    out = commands.astype(np.float64).copy()
+    if "open" in how:
+        out[:, 6:] = out[0, 6:] + (1 - how["open"]) * (out[:, 6:] - out[0, 6:])
+    if "offset" in how:
+        angle = rng.uniform(0, 2 * np.pi)
+        out[:, 0:3] += how["offset"] * np.array([np.cos(angle), np.sin(angle), 0.0])
+    if "noise" in how:
+        out[:, 0:3] += rng.normal(0, how["noise"], size=(len(out), 3))
+    if "lag" in how:
+        out = np.concatenate([out[:1].repeat(how["lag"], 0), out[: -how["lag"]]])
+    return out
+
+
+def perturbed_replay(args) -> None:
+    from advdex_eval.env import TaskEnv
+    from advdex_eval.tasks import TrialSpec
+
+    files = sorted(args.demos_dir.glob("*.npz"))[: args.demos]
+    demos = [np.load(f) for f in files]
+    env = TaskEnv(str(demos[0]["task"]), embodiment="dexh13", variant=str(demos[0]["variant"]), render=False)
+    for name, how in PERTURBATIONS:
+        wins = 0
+        for k, demo in enumerate(demos):
+            env.reset(
+                TrialSpec(str(demo["task"]), int(demo["region"]), int(demo["episode_seed"]), str(demo["variant"]))
+            )
+            commands = perturbed(demo["action"], how, np.random.default_rng(k))
+            success = False
+            for row in [*commands, *[commands[-1]] * SETTLE_STEPS]:
+                env.step(row)
+                success = env.success()[0]
+                if success:
+                    break
+            wins += success
+        print(f"{name}: {wins}/{len(demos)}", flush=True)
+    env.close()
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     commands = parser.add_subparsers(dest="command", required=True)
@@ -244,6 +298,9 @@ def main() -> None:
     p.add_argument("--kmin", type=int, default=5)
     p.add_argument("--kmax", type=int, default=50)
     p.add_argument("--image-size", type=int, default=48)
+    p = commands.add_parser("perturbed-replay")
+    p.add_argument("demos_dir", type=Path)
+    p.add_argument("--demos", type=int, default=10)
     p = commands.add_parser("oracle-store")
     p.add_argument("store"), p.add_argument("out", type=Path)
     p.add_argument("--full", action="store_true", help="also the target's yaw and the box's position")
@@ -256,7 +313,9 @@ def main() -> None:
     p.add_argument("--image-size", type=int, default=48)
     args = parser.parse_args()
     os.environ.setdefault("MUJOCO_GL", "egl")
-    {"takeover": takeover, "oracle-store": oracle_store, "oracle-trials": oracle_trials}[args.command](args)
+    modes = {"takeover": takeover, "oracle-store": oracle_store, "oracle-trials": oracle_trials}
+    modes["perturbed-replay"] = perturbed_replay
+    modes[args.command](args)
 
 
 if __name__ == "__main__":
