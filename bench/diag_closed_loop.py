@@ -97,16 +97,17 @@ class FromSwitch:
 
 
 def oracle_features(target_pose: np.ndarray, box_xy: np.ndarray | None) -> np.ndarray:
-    """The oracle slots' values: the target's position, then with the box's (x, y) (``--full``) the target's
-    yaw as cos / sin of 1, 2 and 4 times it, and the box's position."""
+    """The oracle slots' values for (..., 7) target poses (position, w-first quaternion): the target's position,
+    then with the box's (x, y) (``--full``) the target's yaw as cos / sin of 1, 2 and 4 times it, and the box's
+    position."""
+    pose = np.asarray(target_pose, float)
     if box_xy is None:
-        return np.asarray(target_pose[:3], np.float32)
-    w, x, y, z = np.asarray(target_pose[3:7], float)
-    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    turns = np.array([1, 2, 4]) * yaw
-    return np.concatenate([target_pose[:3], np.stack([np.cos(turns), np.sin(turns)], 1).ravel(), box_xy]).astype(
-        np.float32
-    )
+        return pose[..., :3].astype(np.float32)
+    w, x, y, z = np.moveaxis(pose[..., 3:7], -1, 0)
+    turns = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))[..., None] * np.array([1, 2, 4])
+    yaw = np.stack([np.cos(turns), np.sin(turns)], -1).reshape(*turns.shape[:-1], 6)
+    box = np.broadcast_to(box_xy, (*pose.shape[:-1], 2))
+    return np.concatenate([pose[..., :3], yaw, box], -1).astype(np.float32)
 
 
 class Oracle:
@@ -207,8 +208,7 @@ def oracle_store(args) -> None:
         data = zarr.open_group(str(copy), mode="r+")["data"]
         jaas, mask, pose = data["jaas"][:], data["jaas_mask"][:], data["object_pose"][:]
         for e, (start, end) in enumerate(zip([0, *ends[:-1]], ends, strict=True)):
-            for t in range(int(start), int(end)):
-                jaas[t, slots] = oracle_features(pose[t], None if boxes is None else boxes[e])
+            jaas[start:end, slots] = oracle_features(pose[start:end], None if boxes is None else boxes[e])
         mask[:, slots] = True
         data["jaas"][:], data["jaas_mask"][:] = jaas, mask
         # merge rewrites the store with its stats recomputed over the new slots
@@ -250,7 +250,8 @@ SETTLE_STEPS = 40  # control steps the last command is held after the recording 
 
 
 def perturbed(commands: np.ndarray, how: dict, rng: np.random.Generator) -> np.ndarray:
-    """(T, D) native DexH13 commands (wrist position 0:3, axis-angle 3:6, joints 6:) perturbed as ``how`` says."""
+    """(T, 38) native DexH13 commands of a right-hand demo (wrist position 0:3, axis-angle 3:6, joints 6:19; the
+    left hand's 19 are zeros and stay so) perturbed as ``how`` says."""
     out = commands.astype(np.float64).copy()
     if "open" in how:
         out[:, 6:] = out[0, 6:] + (1 - how["open"]) * (out[:, 6:] - out[0, 6:])
@@ -313,8 +314,12 @@ def main() -> None:
     p.add_argument("--image-size", type=int, default=48)
     args = parser.parse_args()
     os.environ.setdefault("MUJOCO_GL", "egl")
-    modes = {"takeover": takeover, "oracle-store": oracle_store, "oracle-trials": oracle_trials}
-    modes["perturbed-replay"] = perturbed_replay
+    modes = {
+        "takeover": takeover,
+        "perturbed-replay": perturbed_replay,
+        "oracle-store": oracle_store,
+        "oracle-trials": oracle_trials,
+    }
     modes[args.command](args)
 
 

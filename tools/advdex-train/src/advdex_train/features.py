@@ -108,8 +108,9 @@ def tsne_figure(path: str, out: str, *, seed: int, overwrite: bool) -> dict:
         "silhouette": silhouette(z, domain, seed=seed),
         "probe_balanced_accuracy": probe.balanced_accuracy if probe else None,
         "probe_chance": probe.chance if probe else None,
-        "probe_ci": [probe.ci_low, probe.ci_high] if probe else None,
-        "probe_heldout_episodes": probe.n_heldout_episodes if probe else None,
+        "probe_ci_low": probe.ci_low if probe else None,
+        "probe_ci_high": probe.ci_high if probe else None,
+        "probe_n_heldout_episodes": probe.n_heldout_episodes if probe else None,
         "proxy_a_distance": probe.proxy_a_distance if probe else None,
     }
     shown = np.random.default_rng(seed).permutation(len(z))[:TSNE_MAX_POINTS]
@@ -140,7 +141,7 @@ def caption(summary: dict) -> str:
 
 
 def interval(summary: dict) -> str:
-    low, high = summary.get("probe_ci") or (None, None)
-    if low is None:
+    if summary["probe_ci_low"] is None:
         return ""
-    return f", 95% {low:.3f}-{high:.3f} over {summary['probe_heldout_episodes']} episodes"
+    low, high, n = (summary[f"probe_{key}"] for key in ("ci_low", "ci_high", "n_heldout_episodes"))
+    return f", 95% {low:.3f}-{high:.3f} over {n} episodes"
