@@ -59,6 +59,11 @@ class TinyBackbone(nn.Module):
             nn.init.normal_(self.pos_embed, std=0.02)
         nn.init.normal_(self.cognition, std=0.02)
 
+    def traceable_parts(self) -> list[nn.Module]:
+        """The parts torch.compile can trace: all but the sentence encoder (its tokenizer is Python)."""
+        image = [self.keypoints] if self.keypoints is not None else [self.patch_embed, *self.vit]
+        return [*image, self.text_proj, *self.fuse, self.norm]
+
     def patches(self, x: torch.Tensor) -> torch.Tensor:
         """The ViT's tokens of (B, 3, S, S) images: (B, (S / patch)^2, D)."""
         x = self.patch_embed(x).flatten(2).transpose(1, 2) + self.pos_embed

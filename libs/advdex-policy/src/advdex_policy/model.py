@@ -54,6 +54,14 @@ class AdvDexPolicy(nn.Module):
         """The action expert's and the discriminator's parameters."""
         return [*self.head.parameters(), *self.discriminator.parameters()]
 
+    def compile_parts(self) -> None:
+        """torch.compile, in place, every part a training step runs except the frozen sentence encoder (the
+        parameter names stay, so checkpoints are unchanged). Compiling takes about a minute on a CPU core."""
+        if self.config.hf_dir:
+            raise InputError("compiling is supported for the tiny and cnn backbones, not an hf backbone")
+        for part in (*self.backbone.traceable_parts(), self.head, self.discriminator):
+            part.compile()
+
     def encode(self, images: torch.Tensor, instructions: list[str]) -> torch.Tensor:
         """z_t (B, cognition_dim) of uint8 images (B, H, W, 3) and their instructions."""
         if len(instructions) != len(images):

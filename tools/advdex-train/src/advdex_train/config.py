@@ -11,6 +11,7 @@ from dataclasses import asdict, dataclass, fields
 from advdex_common.errors import InputError
 
 STAGES = ("pretrain", "posttrain")
+PRECISIONS = ("auto", "fp32", "bf16")  # advdex_policy.device.autocast_dtype reads them
 
 
 @dataclass
@@ -33,6 +34,11 @@ class TrainConfig:
     device: str = "auto"  # auto | cpu | cuda | cuda:N
     augment: bool = True  # random shift + colour jitter of training images
     workers: int = 2  # data-loader processes (0 = load in the training process)
+    # hold the mixture's decoded images in memory when they take at most this many GB (0 = always read the stores)
+    image_memory_gb: float = 4.0
+    # auto: bf16 autocast where the device computes bf16 natively (CUDA, CPUs with AVX-512 BF16 or AMX), else fp32
+    precision: str = "auto"
+    compile: bool = False  # torch.compile the model's parts (docs/advdex-train.md, "Speed")
     threads: int | None = None  # torch threads of each training process; None: its share (distributed.threads)
     stage: str = "pretrain"
     val_fraction: float = 0.1  # held-out episodes per store (probe and validation loss)
@@ -53,7 +59,7 @@ class TrainConfig:
             not isinstance(self.threads, int) or isinstance(self.threads, bool) or self.threads < 1
         ):
             raise InputError(f"--threads must be a positive integer, got {self.threads!r}")
-        for name in ("lr", "backbone_lr_scale", "weight_decay", "grad_clip", "adv_weight"):
+        for name in ("lr", "backbone_lr_scale", "weight_decay", "grad_clip", "adv_weight", "image_memory_gb"):
             value = getattr(self, name)
             if not isinstance(value, int | float) or isinstance(value, bool) or not math.isfinite(value) or value < 0:
                 raise InputError(f"train.{name} must be a finite number >= 0, got {value!r}")
@@ -61,6 +67,8 @@ class TrainConfig:
             raise InputError(f"train.ema_decay must be in [0, 1), got {self.ema_decay!r}")
         if not 0 <= self.val_fraction < 1:
             raise InputError(f"train.val_fraction must be in [0, 1), got {self.val_fraction!r}")
+        if self.precision not in PRECISIONS:
+            raise InputError(f"train.precision must be one of {', '.join(PRECISIONS)}, got {self.precision!r}")
         if self.stage not in STAGES:
             raise InputError(f"--stage must be one of {', '.join(STAGES)}, got {self.stage!r}")
 

@@ -45,7 +45,7 @@ def read_windows(
     for k, pairs in picks:
         source = mixture.sources[k]
         items = [source.windows.window(int(e), int(t)) for e, t in pairs]
-        images = torch.from_numpy(source.store.arrays.image.oindex[source.rows(pairs[:, 0], pairs[:, 1])])
+        images = torch.from_numpy(source.image_rows(source.rows(pairs[:, 0], pairs[:, 1])))
         parts.append(
             {
                 "image": prepare(images, image_size, rng),

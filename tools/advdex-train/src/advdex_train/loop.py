@@ -22,6 +22,7 @@ from torch.nn.parallel import DistributedDataParallel
 from advdex_common.cli import note
 from advdex_common.errors import InputError
 from advdex_policy import AdvDexPolicy, PolicyConfig, dann_lambda, load_checkpoint
+from advdex_policy.device import autocast_dtype
 from advdex_train import checkpointing, distributed
 from advdex_train.config import MixtureEntry, TrainConfig
 from advdex_train.data import StepBatches, draw, loader, read_windows
@@ -116,6 +117,7 @@ class Trainer:
             seed=cfg.seed,
             keep_domain=keep,
             needs_images=True,
+            image_memory_bytes=int(cfg.image_memory_gb * 1e9),
             quiet=quiet,
         )
         config = PolicyConfig.from_dict({**policy, "n_domains": len(self.mixture.domains)})
@@ -131,6 +133,8 @@ class Trainer:
             if init is not None:
                 _transfer(init, model, run.init, quiet)
         self.model = model.to(info.device)
+        if cfg.compile:
+            self.model.compile_parts()
         self.optimizer = build_optimizer(self.model, cfg)
         self.scheduler = build_scheduler(self.optimizer, cfg)
         self.ema = Ema(self.model, cfg.ema_decay, resumed.ema if resumed else None) if info.main else None
@@ -162,6 +166,7 @@ class Trainer:
         )
         rng = np.random.default_rng([cfg.seed, PROBE_STREAM])
         self.probe_picks = {split: draw(self.mixture, cfg.probe_windows, rng, split) for split in ("train", "val")}
+        self.autocast = autocast_dtype(cfg.precision, info.device)
         self.out = run.out
         self.metrics = checkpointing.MetricsLog(self.out, resumed.metrics if resumed else None) if info.main else None
         self.saved_step: int | None = self.step if resumed else None
@@ -172,7 +177,8 @@ class Trainer:
         note(
             f"advdex-train: recipe {run.recipe.name}, stage {cfg.stage}, {len(self.mixture.sources)} stores, "
             f"domains {shares} (discriminator weights), {size:.2f}M parameters, {info.world} x {info.device}, "
-            f"{torch.get_num_threads()} threads, from step {self.step}",
+            f"{torch.get_num_threads()} threads, {'fp32' if self.autocast is None else 'bf16 autocast'}, from step "
+            f"{self.step}",
             quiet=quiet,
         )
 
@@ -231,7 +237,7 @@ class Trainer:
         torch.manual_seed(step_seed(cfg.seed, self.info.rank, step))
         batch = {k: v.to(device, non_blocking=True) if isinstance(v, torch.Tensor) else v for k, v in batch.items()}
         lam = dann_lambda(step / cfg.steps, cfg.adv_weight)
-        with torch.autocast("cuda", dtype=torch.bfloat16, enabled=device.type == "cuda"):
+        with self._autocast():
             out = self.module(batch, lam, self.domain_weights)
         out["loss"].backward()
         grad_norm = float(torch.nn.utils.clip_grad_norm_(self.model.parameters(), cfg.grad_clip))
@@ -246,6 +252,9 @@ class Trainer:
             "grad_norm": grad_norm,
             "lambda": lam,
         }
+
+    def _autocast(self) -> torch.autocast:
+        return torch.autocast(self.info.device.type, dtype=self.autocast, enabled=self.autocast is not None)
 
     def _summary(self, window: list[dict]) -> dict:
         """One metrics.jsonl line: means over the steps since the last line (and over ranks), the current lr.
@@ -304,7 +313,7 @@ class Trainer:
             for start in range(0, len(pairs), step):
                 batch = read_windows(self.mixture, [(k, pairs[start : start + step])], size)
                 batch = {k: v.to(self.info.device) if isinstance(v, torch.Tensor) else v for k, v in batch.items()}
-                with torch.autocast("cuda", dtype=torch.bfloat16, enabled=self.info.device.type == "cuda"):
+                with self._autocast():
                     out = self.model.losses(batch, 0.0, self.domain_weights)
                 n = len(batch["domain"])
                 z.append(out["z"].float().cpu().numpy())

@@ -30,6 +30,13 @@ class Source:
     train: np.ndarray  # episode indices used for training
     val: np.ndarray  # held-out episode indices (probe and validation loss)
     domain_ids: np.ndarray  # (E,) index into Mixture.domains per episode of the store, -1 when unused
+    images: np.ndarray | None = None  # the store's decoded images, when the mixture holds them in memory
+
+    def image_rows(self, rows: np.ndarray) -> np.ndarray:
+        """The images of store rows ``rows``: from memory when held, else decoded from the store's chunks."""
+        if self.images is not None:
+            return self.images[rows]
+        return self.store.arrays.image.oindex[rows]
 
     @property
     def store(self):
@@ -80,11 +87,15 @@ def open_mixture(
     seed: int,
     keep_domain: Callable[[str], bool],
     needs_images: bool,
+    image_memory_bytes: int = 0,
     quiet: bool = False,
 ) -> Mixture:
     """Open and check every store, split episodes (train / val, by whole episodes, seeded) and keep the episodes
     whose domain passes ``keep_domain``. Raises InputError for a missing or bad store, a store of another JAAS
-    version, a store without images when the backbone needs them, or a mixture left without training data."""
+    version, a store without images when the backbone needs them, or a mixture left without training data.
+
+    When the decoded images of every kept store fit in ``image_memory_bytes`` they are read once and held in
+    memory: a batch then costs no chunk decoding (which was 3/4 of the loader's time at 48 px)."""
     seen = set()
     for entry in entries:
         if entry.url in seen:
@@ -127,10 +138,28 @@ def open_mixture(
         val = val[ids[val] >= 0]  # a held-out domain never seen in training cannot be labelled
         windows = WindowDataset(store, horizon=horizon, split="all", images=False)
         sources.append(Source(entry, windows, train, val, ids))
+    if needs_images:
+        _hold_images(sources, image_memory_bytes, quiet)
     stats = combine_stats([_train_stats(s) for s in sources])
     offsets = [relative_stats(s.store, s.train, horizon, RELATIVE_FRAMES, seed) for s in sources]
     stats["relative"] = combine_stats(offsets)
     return Mixture(sources, domains, stats)
+
+
+def _hold_images(sources: list[Source], budget: int, quiet: bool) -> None:
+    """Read every source's images into memory if all of them fit ``budget`` bytes; else leave them on disk."""
+    arrays = [source.store.arrays.image for source in sources]
+    total = sum(int(np.prod(a.shape)) * a.dtype.itemsize for a in arrays)
+    if total > budget:
+        if budget > 0:
+            note(
+                f"note: the mixture's images take {total / 1e9:.1f} GB, over train.image_memory_gb "
+                f"({budget / 1e9:.1f} GB): they are decoded from the stores batch by batch",
+                quiet=quiet,
+            )
+        return
+    for source, array in zip(sources, arrays, strict=True):
+        source.images = array[:]
 
 
 def _train_stats(source: Source) -> dict:
