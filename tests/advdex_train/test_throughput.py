@@ -1,15 +1,19 @@
 """The throughput settings change speed, not results: images held in memory give the batches read from the store,
 and bf16 autocast gives the fp32 loss within bf16's precision."""
 
+import json
+
 import numpy as np
 import pytest
 import torch
-from tests.advdex_train.conftest import TINY
+from tests.advdex_train.conftest import TINY, tiny_args
 from tests.advdex_train.test_parts import mixture_of
+from tests.conftest import invoke
 
 from advdex_common.errors import InputError
 from advdex_policy import AdvDexPolicy, PolicyConfig
 from advdex_policy.device import autocast_dtype
+from advdex_train.cli import main
 from advdex_train.config import TrainConfig
 from advdex_train.data import StepBatches
 
@@ -60,3 +64,17 @@ def test_precision_setting(monkeypatch):
         TrainConfig(precision="fp16")
     with pytest.raises(InputError, match="image_memory_gb"):
         TrainConfig(image_memory_gb=-1)
+
+
+def test_a_bf16_run_trains_and_records_its_precision(stores, tmp_path):
+    """The bf16 code path of the loop (the CUDA default) end to end on the CPU: it trains, logs finite losses and
+    config.json records the setting."""
+    out = tmp_path / "bf16"
+    code, _, err = invoke(
+        main, *tiny_args(stores["human_glove"], steps=3, out=out, extra=["--set=train.precision=bf16"])
+    )
+    assert code == 0, err
+    config = json.loads((out / "config.json").read_text())
+    assert config["train"]["precision"] == "bf16"
+    lines = [json.loads(line) for line in (out / "metrics.jsonl").read_text().splitlines()]
+    assert lines and all(np.isfinite(line["loss"]) for line in lines)
