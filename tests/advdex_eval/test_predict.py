@@ -25,7 +25,7 @@ from advdex_common.rotations import quat_to_matrix
 from advdex_common.store import Episode, open_store, write_store
 from advdex_common.store.actions import policy_stats
 from advdex_eval.cli import main
-from advdex_eval.predict import predict_store, sample_frames
+from advdex_eval.predict import predict_store, sample_frames, sample_noise
 from advdex_policy import AdvDexPolicy, CheckpointPolicy, PolicyConfig, save_checkpoint
 
 needs_exe = pytest.mark.skipif(shutil.which("advdex-eval") is None, reason="console scripts not installed")
@@ -184,6 +184,33 @@ def test_checkpoint_policy_reseed_and_act_batch(toy):
     other.reset("t", item.instruction)
     chunks, masks = other.act_batch(item.image[1:2], item.jaas[1:2], item.jaas_mask[1:2], [item.instruction])
     assert chunks.shape == (1, H, JAAS_DIM) and np.array_equal(chunks[0], chunk) and np.array_equal(masks[0], mask)
+
+
+def test_predictions_of_a_state_history_policy_see_the_frames_before(toy, tmp_path):
+    """state_history = 3: the prediction at frame t is the model's on history [t-2, t-1] of the same episode (the
+    first frame repeated before the start), as the training windows and the runner's observe() give it."""
+    url, _ = toy
+    torch.manual_seed(0)
+    config = PolicyConfig(**{**TINY, "state_history": 3})
+    model = AdvDexPolicy(config, policy_stats(open_store(url), config.horizon), ["d0", "d1"])
+    with torch.no_grad():
+        for p in model.parameters():
+            p.normal_(0, 0.1)
+    ckpt = str(save_checkpoint(tmp_path / "ckpt3", model, extra_config={}))
+    preds = open_predictions(predict_store(ckpt, url, str(tmp_path / "h.zarr"), every=1)["out"])
+    policy, item = CheckpointPolicy(ckpt), open_store(url).episode(0)
+    for k, t in enumerate(range(LENGTHS[0])):
+        past = [max(f, 0) for f in (t - 2, t - 1)]
+        chunk, _ = policy.act_batch(
+            item.image[t : t + 1],
+            item.jaas[t : t + 1],
+            item.jaas_mask[t : t + 1],
+            [item.instruction],
+            noise=sample_noise(0, 0, t, (H, JAAS_DIM))[None],
+            histories=item.jaas[past][None],
+            history_masks=item.jaas_mask[past][None],
+        )
+        assert np.allclose(preds.pred[k], chunk[0], atol=1e-5), t
 
 
 def test_bad_input_is_one_line_and_exit_2(toy, tmp_path):

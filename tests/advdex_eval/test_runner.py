@@ -582,3 +582,25 @@ def test_gif_when_no_mp4_encoder(tmp_path, monkeypatch):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.gif", "a.mp4"]
     with pytest.raises(ValueError, match="no frames"):
         video.write_video([], tmp_path / "b", 10)
+
+
+def test_a_policy_with_observe_sees_every_control_step():
+    """observe() gets the reset's observation and every step's, so a policy with a state history acts on the
+    states just before the current one, not on those of its last replanning step."""
+
+    class Observing(GoalPolicy):
+        def reset(self, task, instruction):
+            super().reset(task, instruction)
+            self.seen, self.acted_on = [], []
+
+        def observe(self, observation):
+            self.seen.append(observation["time"])
+
+        def act(self, observation):
+            self.acted_on.append((observation["time"], self.seen[-1]))
+            return super().act(observation)
+
+    policy = Observing(None, "0.5")
+    record = run_trial(FakeEnv("reach_a"), policy, plan()[1], replan=3)
+    assert policy.seen == pytest.approx(np.arange(record["steps"] + 1) / 10)
+    assert all(now == last for now, last in policy.acted_on) and len(policy.acted_on) == policy.acts > 1

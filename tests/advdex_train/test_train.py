@@ -173,3 +173,31 @@ def test_batches_depend_only_on_seed_rank_and_step(stores, tmp_path, workers):
         for key in ("image", "state", "action", "domain", "is_pad"):
             assert torch.equal(batch[key], expected[key]), key
     assert not torch.equal(got[0]["image"], got[1]["image"])
+
+
+def test_a_state_history_policy_trains_on_aligned_windows(stores, tmp_path):
+    """--set policy.state_history=3: the batches carry the two states before each window's (the windows'
+    history, tests/common/test_store_windows.py), the run trains and its checkpoint records the setting."""
+    from advdex_train.data import StepBatches
+    from advdex_train.mixture import open_mixture
+
+    mixture = open_mixture(
+        [MixtureEntry(stores["human_glove"])],
+        horizon=4,
+        history=3,
+        val_fraction=0.0,
+        seed=0,
+        keep_domain=lambda _: True,
+        needs_images=True,
+    )
+    batch = StepBatches(mixture, batch=6, image_size=16, seed=0, rank=0, augment=False)[0]
+    windows = mixture.sources[0].windows
+    picks = draw(mixture, 6, np.random.default_rng([0, 0, 0]))[0][1]
+    expected = np.stack([windows.window(int(e), int(t))["history"] for e, t in picks])
+    assert batch["history"].shape == (6, 2, 108) and np.array_equal(batch["history"].numpy(), expected)
+    out = tmp_path / "hist"
+    code, _, err = invoke(
+        main, *tiny_args(stores["human_glove"], steps=3, out=out, extra=["--set=policy.state_history=3"])
+    )
+    assert code == 0, err
+    assert json.loads((out / "config.json").read_text())["policy"]["state_history"] == 3

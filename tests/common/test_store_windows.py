@@ -155,3 +155,25 @@ def test_torch_dataloader_collates_items(store):
     batch = next(iter(loader))
     assert batch["action"].shape == (8, 4, 108) and batch["image"].shape == (8, 4, 4, 3)
     assert len(batch["instruction"]) == 8
+
+
+@given(data=st.data(), history=st.integers(1, 6))
+@settings(max_examples=60, deadline=None)
+def test_history_windows_match_hand_built_ones(store, data, history):
+    """history / history_mask hold the frames t-K+1 .. t-1 of the same episode, oldest first, with the episode's
+    first frame repeated before its start (diffusion_policy's padding), never a frame of the episode before."""
+    windows = WindowDataset(store, horizon=3, history=history)
+    e = data.draw(st.integers(0, store.n_episodes - 1))
+    n = store.episode_slice(e).stop - store.episode_slice(e).start
+    t = data.draw(st.integers(0, n - 1))
+    item = windows.window(e, t)
+    expected = [1000 * e + max(f, 0) for f in range(t - history + 1, t)]  # jaas[:, 0] codes (episode, frame)
+    assert item["history"].shape == item["history_mask"].shape == (history - 1, 108)
+    assert item["history"][:, 0].tolist() == expected
+    assert item["history_mask"][:, 0].tolist() == [max(f, 0) % 2 == 0 for f in range(t - history + 1, t)]
+    assert item["state"][0] == 1000 * e + t  # the current state is not part of the history
+
+
+def test_history_must_be_positive(store):
+    with pytest.raises(InputError, match="history must be a positive integer"):
+        WindowDataset(store, history=0)

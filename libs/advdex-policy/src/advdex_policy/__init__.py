@@ -12,7 +12,7 @@ API summary::
         # action_mask, is_pad, domain (a collated WindowDataset batch with domain as label ids)
         # -> loss (backward this), loss_mse, loss_d, disc_acc, disc_balanced_acc, z (detached)
     chunk = model.sample(images, instructions, state, state_mask, generator=None)  # (B, H, 108), denormalised
-    model.denoise(z, model.state_input(state, state_mask), mask)  # the sampler alone (for benchmarks)
+    model.denoise(z, model.expert_state(state, state_mask), mask)  # the sampler alone (for benchmarks)
     model.backbone_parameters(), model.head_parameters()  # head = action expert + discriminator
     grl(x, lam); dann_lambda(progress, max_weight); inverse_frequency_weights(counts) -> CE weights
     combine_stats([store.stats, ...])                     # the stats of several stores together

@@ -33,6 +33,9 @@ class PolicyConfig:
     text_dim: int = 384
     # action expert P_phi over the H action tokens of a JAAS chunk
     horizon: int = 16
+    # states the action expert sees: the current one and the K - 1 before it (diffusion_policy's n_obs_steps for
+    # the low-dim observation); the discriminator sees the current state only
+    state_history: int = 1
     # "relative": a chunk is predicted as its offsets from the current state, a_k - s_t, normalised by their own
     # stats (UMI's relative trajectories; zero = hold still) | "absolute": the JAAS values themselves
     action_frame: str = "relative"
@@ -74,6 +77,7 @@ class PolicyConfig:
             if getattr(self, name) not in allowed:
                 raise InputError(f"{name} must be one of {allowed}, got {getattr(self, name)!r}")
         positive = ("image_size", "patch_size", "keypoints", "vit_dim", "vit_depth", "vit_heads", "text_dim", "horizon")
+        positive += ("state_history",)
         positive += ("dit_dim", "dit_depth", "dit_heads", "train_timesteps", "sample_steps", "disc_hidden")
         for name in positive:
             value = getattr(self, name)

@@ -55,7 +55,8 @@ class ActionExpert(nn.Module):
     """``forward(x, mask, t, condition(z, state))`` -> (B, H, 108): the noise or velocity of the noisy chunk x.
 
     ``x``, ``mask``: (B, H, 108) normalised noisy chunk and its active slots; ``t``: (B,) timestep (ddpm: an
-    integer step, flow: a time in [0, 1]); ``state``: (B, 216) = concat(normalised state * mask, mask).
+    integer step, flow: a time in [0, 1]); ``state``: (B, 216 K) = concat(normalised state * mask, mask) of the
+    current state and of the K - 1 before it (K = ``state_history``).
     """
 
     def __init__(self, config: PolicyConfig, cond_dim: int):
@@ -64,7 +65,8 @@ class ActionExpert(nn.Module):
         self.causal = config.action_head == "causal"
         self.time_scale = float(config.train_timesteps) if config.objective == "flow" else 1.0
         self.action_in = nn.Linear(2 * JAAS_DIM, d)
-        self.state_in = nn.Sequential(nn.Linear(2 * JAAS_DIM, d), nn.SiLU(), nn.Linear(d, d))
+        state_dim = 2 * JAAS_DIM * config.state_history
+        self.state_in = nn.Sequential(nn.Linear(state_dim, d), nn.SiLU(), nn.Linear(d, d))
         self.cond_in = nn.Linear(cond_dim, d)
         self.t_embedder = nn.Sequential(nn.Linear(FREQ_DIM, d), nn.SiLU(), nn.Linear(d, d))
         n_tokens = config.horizon + (2 if self.causal else 0)

@@ -73,6 +73,25 @@ class AdvDexPolicy(nn.Module):
         mask = state_mask.bool() & self.normalizer.observed
         return torch.cat([torch.where(mask, self.normalizer.normalize(state), 0), mask.float()], dim=-1)
 
+    def expert_state(
+        self,
+        state: torch.Tensor,
+        state_mask: torch.Tensor,
+        history: torch.Tensor | None = None,
+        history_mask: torch.Tensor | None = None,
+    ) -> torch.Tensor:
+        """The action expert's state input (B, 216 K): ``state_input`` of the current state, then of the K - 1
+        states before it (``history`` (B, K - 1, 108), oldest first), K = ``config.state_history``."""
+        current = self.state_input(state, state_mask)
+        k = self.config.state_history
+        if k == 1:
+            return current
+        if history is None or history_mask is None or tuple(history.shape[1:]) != (k - 1, JAAS_DIM):
+            got = None if history is None else tuple(history.shape)
+            raise InputError(f"this policy sees {k} states: history must be (B, {k - 1}, {JAAS_DIM}), got {got}")
+        past = self.state_input(history, history_mask)  # (B, K - 1, 216)
+        return torch.cat([current, past.flatten(1)], dim=-1)
+
     def losses(self, batch: dict, adv_lambda: float = 0.0, domain_weights: torch.Tensor | None = None) -> dict:
         """The training losses of a batch of windows (see the package docstring for the keys).
 
@@ -94,7 +113,10 @@ class AdvDexPolicy(nn.Module):
             t = flow_times(len(x0), x0.device)
             x_t, target = flow_noising(x0, noise, t)
         drop = torch.rand(len(x0), device=x0.device) < cfg.cfg_dropout if cfg.cfg_dropout > 0 else None
-        pred = self.head(x_t, active, t, self.head.condition(z, state, drop))
+        expert_state = self.expert_state(
+            batch["state"], batch["state_mask"], batch.get("history"), batch.get("history_mask")
+        )
+        pred = self.head(x_t, active, t, self.head.condition(z, expert_state, drop))
         loss_mse = masked_mse(pred, target, active)
         features = grl(z, adv_lambda) if adv_lambda > 0 else z.detach()
         logits = self.discriminator(torch.cat([features, state], dim=-1))
@@ -123,13 +145,16 @@ class AdvDexPolicy(nn.Module):
         action_mask: torch.Tensor | None = None,
         steps: int | None = None,
         noise: torch.Tensor | None = None,
+        history: torch.Tensor | None = None,
+        history_mask: torch.Tensor | None = None,
     ) -> torch.Tensor:
         """A denormalised JAAS chunk (B, H, 108) per observation, 0 outside its mask. The noisy action tokens'
         mask is ``action_mask`` (B, 108), by default the state's mask, within the slots the stats saw.
-        ``noise`` (B, H, 108): the sampler's starting noise, instead of drawing it from ``generator``."""
+        ``noise`` (B, H, 108): the sampler's starting noise, instead of drawing it from ``generator``.
+        ``history`` / ``history_mask`` (B, K - 1, 108): the states before ``state`` (``expert_state``)."""
         mask = self.action_mask(state_mask if action_mask is None else action_mask, state_mask)
         z = self.encode(images, instructions)
-        x = self.denoise(z, self.state_input(state, state_mask), mask, generator, steps, noise)
+        x = self.denoise(z, self.expert_state(state, state_mask, history, history_mask), mask, generator, steps, noise)
         return torch.where(mask[:, None], self.normalizer.decode_chunk(x, state), 0)
 
     def action_mask(self, mask: torch.Tensor, state_mask: torch.Tensor | None = None) -> torch.Tensor:
@@ -148,7 +173,7 @@ class AdvDexPolicy(nn.Module):
         steps: int | None = None,
         noise: torch.Tensor | None = None,
     ) -> torch.Tensor:
-        """The sampler alone, from z_t, ``state_input(...)`` and the (B, 108) action mask: noise (``noise``, or
+        """The sampler alone, from z_t, ``expert_state(...)`` and the (B, 108) action mask: noise (``noise``, or
         drawn from ``generator``) -> DDIM or Euler steps (with classifier-free guidance when cfg_scale != 1) ->
         the normalised chunk (``normalizer.decode_chunk`` makes it JAAS)."""
         cfg, steps = self.config, steps or self.config.sample_steps

@@ -99,14 +99,14 @@ def torch_threads(threads: int | None) -> Iterator[int]:
 class _Samples:
     """The samples of a store and what each batch of them needs: observations, ground truth windows, noise."""
 
-    def __init__(self, store, every: int, horizon: int, model_horizon: int, seed: int):
+    def __init__(self, store, every: int, horizon: int, model_horizon: int, seed: int, history: int = 1):
         from advdex_common.store import WindowDataset
 
         self.store, self.seed, self.noise_shape = store, seed, (model_horizon, 108)
         self.episodes, self.frames = sample_frames(store.episode_ends, every)
         starts = np.concatenate([[0], store.episode_ends[:-1]]).astype(np.int64)
         self.rows = starts[self.episodes] + self.frames
-        self.windows = WindowDataset(store, horizon=horizon, images=False)
+        self.windows = WindowDataset(store, horizon=horizon, images=False, history=history)
         self.points = store.arrays.object_points[:] if store.has_object_points else None
         self.pose = store.load("object_pose") if store.has_object_pose else None
 
@@ -117,7 +117,8 @@ class _Samples:
         """One batch (run in the read-ahead thread)."""
         pairs = list(zip(self.episodes[part].tolist(), self.frames[part].tolist(), strict=True))
         items = [self.windows.window(e, t) for e, t in pairs]
-        batch = {key: np.stack([i[key] for i in items]) for key in ("state", "state_mask", "action", "action_mask")}
+        keys = ("state", "state_mask", "history", "history_mask", "action", "action_mask")
+        batch = {key: np.stack([i[key] for i in items]) for key in keys}
         batch["truth"] = batch.pop("action_mask") & ~np.stack([i["is_pad"] for i in items])[..., None]
         batch["instruction"] = [i["instruction"] for i in items]
         batch["image"] = self.store.arrays.image.oindex[self.rows[part]]
@@ -170,7 +171,7 @@ def predict_store(
         h = policy.horizon if horizon is None else horizon
         if not isinstance(h, int | np.integer) or not 1 <= h <= policy.horizon:
             raise InputError(f"--horizon must be in 1..{policy.horizon} (the checkpoint's horizon), got {horizon!r}")
-        samples = _Samples(store, every, int(h), policy.horizon, seed)
+        samples = _Samples(store, every, int(h), policy.horizon, seed, history=policy.history)
         m = len(samples)
         arrays = {
             "pred": np.zeros((m, h, 108), np.float32),
@@ -193,7 +194,13 @@ def predict_store(
                 if k + 1 < len(parts):
                     pending = pool.submit(samples.read, parts[k + 1])
                 chunk, chunk_mask = policy.act_batch(
-                    batch["image"], batch["state"], batch["state_mask"], batch["instruction"], noise=batch["noise"]
+                    batch["image"],
+                    batch["state"],
+                    batch["state_mask"],
+                    batch["instruction"],
+                    noise=batch["noise"],
+                    histories=batch["history"] if policy.history > 1 else None,
+                    history_masks=batch["history_mask"] if policy.history > 1 else None,
                 )
                 arrays["pred"][part], arrays["gt"][part] = chunk[:, :h], batch["action"]
                 arrays["mask"][part] = batch["truth"] & chunk_mask[:, None]

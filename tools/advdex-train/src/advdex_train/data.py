@@ -17,7 +17,7 @@ from torch.utils.data import DataLoader, Dataset
 from advdex_train.mixture import Mixture
 
 SHIFT_FRACTION = 1 / 24  # random shift of up to 4 px at 96 px (DrQ-style pad-and-crop)
-LOWDIM = ("state", "state_mask", "action", "action_mask", "is_pad")
+LOWDIM = ("state", "state_mask", "history", "history_mask", "action", "action_mask", "is_pad")
 JITTER = 0.2  # brightness, contrast and saturation factors drawn from [1 - JITTER, 1 + JITTER]
 
 

@@ -113,6 +113,7 @@ class Trainer:
         self.mixture: Mixture = open_mixture(
             run.mixture,
             horizon=policy["horizon"],
+            history=policy.get("state_history", 1),
             val_fraction=cfg.val_fraction,
             seed=cfg.seed,
             keep_domain=keep,

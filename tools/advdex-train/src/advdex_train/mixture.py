@@ -84,6 +84,7 @@ def open_mixture(
     *,
     horizon: int,
     val_fraction: float,
+    history: int = 1,
     seed: int,
     keep_domain: Callable[[str], bool],
     needs_images: bool,
@@ -136,7 +137,7 @@ def open_mixture(
     for entry, store, train, val in kept:
         ids = np.array([index.get(d, -1) for d in store.domains], np.int64)
         val = val[ids[val] >= 0]  # a held-out domain never seen in training cannot be labelled
-        windows = WindowDataset(store, horizon=horizon, split="all", images=False)
+        windows = WindowDataset(store, horizon=horizon, split="all", images=False, history=history)
         sources.append(Source(entry, windows, train, val, ids))
     if needs_images:
         _hold_images(sources, image_memory_bytes, quiet)

@@ -27,7 +27,9 @@ class WindowDataset:
     Item: ``state`` / ``state_mask`` (108,) = jaas[t]; ``action`` / ``action_mask`` (H, 108) = the actions of
     frames t .. t+H-1 (``JaasStore.actions``: the commands where recorded, else the next states, so jaas[t+1 ..
     t+H]) inside the episode, the last frame's repeated past its end; ``is_pad`` (H,) True from the last frame on
-    (no command follows it);
+    (no command follows it); ``history`` / ``history_mask`` (K - 1, 108) = jaas[t-K+1 .. t-1], the states before
+    frame t, oldest first, the episode's first frame repeated before its start (diffusion_policy's padding of its
+    n_obs_steps), for ``history`` = K (1: none, shape (0, 108));
     ``image`` (H, W, 3) uint8 of frame t (if ``images`` and the store has them); ``tactile`` (K,) if present;
     ``instruction``, ``domain``, ``task``; ``episode`` and ``frame`` (t, within the episode).
     Low-dim arrays are held in memory (once per store); each image is read on its own, one chunk.
@@ -41,13 +43,16 @@ class WindowDataset:
         val_fraction: float = 0.1,
         seed: int = 0,
         images: bool = True,
+        history: int = 1,
     ):
         if not isinstance(horizon, int | np.integer) or horizon < 1:
             raise InputError(f"horizon must be a positive integer, got {horizon!r}")
+        if not isinstance(history, int | np.integer) or history < 1:
+            raise InputError(f"history must be a positive integer, got {history!r}")
         if split not in SPLITS:
             raise InputError(f"split must be one of {SPLITS}, got {split!r}")
         self.store = store if isinstance(store, JaasStore) else open_store(store)
-        self.horizon = int(horizon)
+        self.horizon, self.history = int(horizon), int(history)
         self.images = images and self.store.has_images
         train, val = split_episodes(self.store.n_episodes, val_fraction, seed)
         self.episodes = {"all": np.arange(self.store.n_episodes), "train": train, "val": val}[split]
@@ -79,9 +84,12 @@ class WindowDataset:
         start = int(self._starts[episode])
         steps = np.arange(t, t + self.horizon)
         rows = start + np.minimum(steps, length - 1)
+        past = start + np.maximum(np.arange(t - self.history + 1, t), 0)
         item = {
             "state": self._jaas[start + t],
             "state_mask": self._mask[start + t],
+            "history": self._jaas[past],
+            "history_mask": self._mask[past],
             "action": self._action[rows],
             "action_mask": self._action_mask[rows],
             "is_pad": steps >= length - 1,

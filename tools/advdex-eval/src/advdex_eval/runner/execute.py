@@ -104,6 +104,8 @@ def run_trial(
     if hasattr(policy, "bind_env"):
         policy.bind_env(env)
     policy.reset(spec.task, observation["instruction"])
+    observe = getattr(policy, "observe", lambda _: None)
+    observe(observation)
     limit = env.time_limit_s if time_limit_s is None else min(time_limit_s, env.time_limit_s)
     hand_dim = env.embodiment.native_dim
     watch = watch or (lambda _: None)
@@ -122,6 +124,7 @@ def run_trial(
             executed, _ = env.embodiment.from_jaas(perturber(chunk[:replan], mask[:replan]), mask[:replan])
         for row, done in zip(native, executed, strict=True):
             observation = env.step(done[:hand_dim], label=row[:hand_dim])
+            observe(observation)
             steps += 1
             clippings.append(env.clipping)
             watch(env)

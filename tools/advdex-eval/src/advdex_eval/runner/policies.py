@@ -5,7 +5,9 @@ A policy is anything with advdex_policy's ``Policy`` interface: ``reset(task, in
 ``act(observation) -> (chunk (H, 108), mask (108,) or (H, 108))``. The runner also calls two optional hooks when
 a policy has them: ``reseed(seed)`` before every trial (a per-trial seed, so a trial's actions do not depend on
 the trials before it in the same worker) and ``bind_env(env)`` after every ``env.reset`` (privileged access to
-the task's state, for a scripted planner). ``needs_image = False`` lets the runner skip rendering.
+the task's state, for a scripted planner), and ``observe(observation)`` after the reset and every control step
+(the states before the current one, for a model with a state history). ``needs_image = False`` lets the runner
+skip rendering.
 """
 
 from __future__ import annotations
