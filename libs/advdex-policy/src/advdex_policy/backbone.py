@@ -84,9 +84,17 @@ class TinyBackbone(nn.Module):
         return self.norm(x[:, 0])
 
 
+class GroupNorm32(nn.GroupNorm):
+    """GroupNorm computed in fp32 under autocast, its output in the input's dtype (guided-diffusion's GroupNorm32):
+    the statistics keep their precision, and torch's CPU GroupNorm was 8x slower in bf16 than in fp32."""
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return super().forward(x.float()).type(x.dtype)
+
+
 def conv_block(c_in: int, c_out: int, stride: int) -> nn.Sequential:
     """3 x 3 convolution, GroupNorm (batch-independent, as diffusion_policy swaps BatchNorm for it), ReLU."""
-    return nn.Sequential(nn.Conv2d(c_in, c_out, 3, stride, 1), nn.GroupNorm(8, c_out), nn.ReLU())
+    return nn.Sequential(nn.Conv2d(c_in, c_out, 3, stride, 1), GroupNorm32(8, c_out), nn.ReLU())
 
 
 class KeypointTokens(nn.Module):
