@@ -17,14 +17,28 @@ Prints one JSON line per variant. About 35 minutes a variant on this project's 2
     uv run python bench/bench_learning.py                         # the default policy on grasp_single
     uv run python bench/bench_learning.py --variant causal --variant flow
     uv run python bench/bench_learning.py --tasks seen --variant multitask
+
+**The learning curve** (``--demos N ...``): each learner trained on N demonstrations (seed 0) under one budget
+rule, ``--epochs`` passes over the store's frames (steps = ceil(epochs x frames / batch), batch 64), scored open
+loop on ``--held-out`` demos of seed 1 and closed loop on the protocol's first ``--trials`` trials at ``--replan``.
+Learners: ``default`` (the product's recipe through advdex-train), and the references of
+bench/reference_learners.py, ``regression`` (the default backbone with a deterministic head) and ``oracle-mlp``
+(the scene's facts in the state, no image); ``hold`` and ``scripted`` are scored on the same trials. Every stage
+is a file; the runs are merged into ``--curve`` (bench/results/learning_curve.json) by (learner, task, demos,
+demo_seed, replan), and ``--plot`` draws docs/img/learning_curve.png from it.
+
+    uv run python bench/bench_learning.py --demos 40 100 200 --learner default regression oracle-mlp --plot
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
+import platform
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -150,13 +164,188 @@ def checks(record: dict, multitask: bool) -> dict:
     return out
 
 
+BENCH = Path(__file__).resolve().parent
+LEARNERS = ("default", "regression", "oracle-mlp")
+BASELINES = ("hold", "scripted")
+CURVE_BATCH = 64
+
+
+def store_frames(store: Path) -> int:
+    from advdex_common.store import open_store
+
+    with open_store(str(store)) as opened:
+        return int(opened.episode_ends[-1])
+
+
+def curve_open_loop(predictions: Path, log: Path) -> dict:
+    report = json.loads(sh(f"hand-metrics {predictions} --json --bootstrap 0 --quiet", log))
+    return {key: {"model": report[key], "hold_still": report["baseline"][key]} for key in FIGURES}
+
+
+def curve_run(work: Path, learner: str, task: str, n: int, args, log: Path) -> dict:
+    """Train ``learner`` on ``n`` demos, score it open loop on the held-out demos and closed loop: one run."""
+    train = demos(work, task, n, 0, log)
+    held = demos(work, task, args.held_out, 1, log)
+    steps = max(1, math.ceil(args.epochs * store_frames(train) / CURVE_BATCH))
+    tag = f"{learner}-{task}-n{n}"
+    model = work / f"model-{tag}"
+    reference = f"{sys.executable} {BENCH / 'reference_learners.py'}"
+    if learner == "oracle-mlp":  # the scene's facts in the state, for training and the held-out windows
+        oracle = f"{sys.executable} {BENCH / 'diag_closed_loop.py'} oracle-store --full"
+        train = stage(work / f"oracle-{train.name}", f"{oracle} {train} {work / f'oracle-{train.name}'}", log)
+        held = stage(work / f"oracle-{held.name}", f"{oracle} {held} {work / f'oracle-{held.name}'}", log)
+    train_args = ["--steps", str(steps), "--batch", str(CURVE_BATCH), "--set", "policy.image_size=48"]
+    marker = model / ("MANIFEST.json" if learner == "default" else "config.json")
+    start, trained = time.time(), marker.exists()
+    if learner == "default":
+        command = f"advdex-train {train} {' '.join(train_args)} --out {model} --overwrite --quiet"
+    else:
+        command = f"{reference} train {learner} {train} {model} --steps {steps} --batch {CURVE_BATCH}"
+    stage(marker, command, log)
+    wall = None if trained else round(time.time() - start, 1)
+    pred = work / f"pred-{tag}.zarr"
+    if learner == "default":
+        predict = f"advdex-eval predict --ckpt {model} {held} --every 5 --out {pred} --overwrite --quiet"
+    else:
+        predict = f"{reference} predict {model} {held} {pred} --every 5"
+    stage(pred, predict, log)
+    trials = work / f"trials-{tag}-r{args.replan}.json"
+    if learner == "default":
+        folder = work / f"trials-{tag}-r{args.replan}"
+        stage(folder / "summary.json", trials_command(str(model), task, args, folder), log)
+        summary_ = summary(folder)["tasks"][task]
+        result = {"successes": summary_["n_success"], "trials": summary_["n_trials"]}
+    else:
+        limit = f" --time-limit {args.time_limit}" if args.time_limit else ""
+        stage(
+            trials,
+            f"{reference} trials {model} --task {task} --trials {args.trials} --replan {args.replan}"
+            f"{limit} --json {trials}",
+            log,
+        )
+        result = {k: json.loads(trials.read_text())[k] for k in ("successes", "trials")}
+    return {
+        "learner": learner,
+        "task": task,
+        "demos": n,
+        "demo_seed": 0,
+        "train_args": train_args if learner == "default" else ["(bench/reference_learners.py)", *train_args[:4]],
+        "replan": args.replan,
+        "steps": steps,
+        "batch": CURVE_BATCH,
+        "epochs": args.epochs,
+        "wall_s": wall,
+        "open_loop": curve_open_loop(pred, log),
+        **result,
+    }
+
+
+def trials_command(policy: str, task: str, args, folder: Path) -> str:
+    limit = f" --time-limit {args.time_limit}" if args.time_limit else ""
+    return (
+        f"advdex-eval trials --policy {policy} --tasks {task} --embodiment dexh13 --image-size 48 "
+        f"--trials {args.trials} --replan {args.replan} --workers 2{limit} --out {folder} --overwrite --quiet"
+    )
+
+
+def baseline_run(work: Path, policy: str, task: str, args, log: Path) -> dict:
+    folder = work / f"trials-{policy}-{task}-r{args.replan}"
+    stage(folder / "summary.json", trials_command(policy, task, args, folder), log)
+    result = summary(folder)["tasks"][task]
+    return {
+        "learner": policy,
+        "task": task,
+        "demos": None,
+        "demo_seed": None,
+        "train_args": [],
+        "replan": args.replan,
+        "steps": 0,
+        "batch": None,
+        "wall_s": None,
+        "open_loop": None,
+        "successes": result["n_success"],
+        "trials": result["n_trials"],
+    }
+
+
+def merge_runs(path: Path, runs: list[dict]) -> None:
+    """Add ``runs`` to the curve file, replacing runs of the same (learner, task, demos, demo_seed, replan)."""
+
+    def key(run: dict) -> tuple:
+        return tuple(run[k] for k in ("learner", "task", "demos", "demo_seed", "replan"))
+
+    old = json.loads(path.read_text())["runs"] if path.exists() else []
+    new = {key(r) for r in runs}
+    commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, cwd=BENCH).stdout.strip()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    record = {
+        "commit": commit,
+        "machine": f"{platform.machine()}, {os.cpu_count()} cores, {platform.processor() or platform.platform()}",
+        "command": " ".join(sys.argv),
+        "runs": [r for r in old if key(r) not in new] + runs,
+    }
+    path.write_text(json.dumps(record, indent=1) + "\n")
+
+
+def plot_curve(path: Path, image: Path) -> None:
+    """Success against demos, one line per learner, the baselines as horizontal lines."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    runs = json.loads(path.read_text())["runs"]
+    figure, axes = plt.subplots(figsize=(6, 4))
+    for learner in LEARNERS:
+        points = sorted((r["demos"], r["successes"] / r["trials"]) for r in runs if r["learner"] == learner)
+        if points:
+            axes.plot(*zip(*points, strict=True), marker="o", label=learner)
+    for policy, style in zip(BASELINES, (":", "--"), strict=True):
+        rates = [r["successes"] / r["trials"] for r in runs if r["learner"] == policy]
+        if rates:
+            axes.axhline(rates[0], linestyle=style, color="grey", label=policy)
+    axes.set(xscale="log", xlabel="demonstrations", ylabel="closed-loop success", ylim=(-0.02, 1.02))
+    axes.legend()
+    image.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(image, dpi=120, bbox_inches="tight")
+
+
+def curve(args) -> None:
+    work = args.work / "curve"
+    work.mkdir(parents=True, exist_ok=True)
+    log = work / "log.txt"
+    runs = [baseline_run(work, policy, args.task, args, log) for policy in BASELINES]
+    for n in args.demos:
+        for learner in args.learner or ["default"]:
+            runs.append(curve_run(work, learner, args.task, n, args, log))
+            print(json.dumps(runs[-1]), flush=True)
+    merge_runs(args.curve, runs)
+    if args.plot:
+        plot_curve(args.curve, args.plot_out)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--work", type=Path, default=Path("bench/out/learning"), help="stages' directory")
     parser.add_argument("--variant", action="append", choices=[*VARIANTS, "multitask"], help="repeatable")
     parser.add_argument("--tasks", default="grasp_single", help="grasp_single, seen, or comma-separated")
     parser.add_argument("--steps", type=int, default=3000)
+    parser.add_argument("--demos", type=int, nargs="+", help="the learning curve at these numbers of demos")
+    parser.add_argument("--learner", action="append", choices=LEARNERS, help="the curve's learners (repeatable)")
+    parser.add_argument("--task", default="grasp_single", help="the curve's task")
+    parser.add_argument("--epochs", type=float, default=25.0, help="the curve's budget: passes over the frames")
+    parser.add_argument("--held-out", type=int, default=20, help="the curve's held-out demos (seed 1)")
+    parser.add_argument("--trials", type=int, default=20)
+    parser.add_argument("--replan", type=int, default=16)
+    parser.add_argument("--time-limit", type=float, help="seconds per trial, shorter than the task's (tests)")
+    parser.add_argument("--curve", type=Path, default=BENCH / "results" / "learning_curve.json")
+    parser.add_argument("--plot", action="store_true", help="draw --plot-out from --curve")
+    parser.add_argument("--plot-out", type=Path, default=BENCH.parent / "docs" / "img" / "learning_curve.png")
     args = parser.parse_args()
+    if args.demos:
+        os.environ.setdefault("MUJOCO_GL", "egl")
+        curve(args)
+        return
     tasks = list(SEEN) if args.tasks == "seen" else args.tasks.split(",")
     args.work.mkdir(parents=True, exist_ok=True)
     os.environ.setdefault("MUJOCO_GL", "egl")
