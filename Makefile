@@ -20,9 +20,10 @@ test: sync
 fuzz: sync
 	$(RUN) pytest -m fuzz tests/test_fuzz_inputs.py tests/test_fuzz_checkpoints.py
 
-# the full matrices behind quick tests: every long-running command interrupted by SIGINT and by SIGTERM
+# the full matrices behind quick tests (every long-running command interrupted by SIGINT and by SIGTERM) and the
+# compiled training run
 long: sync
-	$(RUN) pytest -m long tests/test_interrupts.py
+	$(RUN) pytest -m long tests/test_interrupts.py tests/advdex_train/test_throughput.py
 
 bench: sync
 	$(RUN) python bench/run_all.py

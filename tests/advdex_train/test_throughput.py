@@ -78,3 +78,18 @@ def test_a_bf16_run_trains_and_records_its_precision(stores, tmp_path):
     assert config["train"]["precision"] == "bf16"
     lines = [json.loads(line) for line in (out / "metrics.jsonl").read_text().splitlines()]
     assert lines and all(np.isfinite(line["loss"]) for line in lines)
+
+
+@pytest.mark.long
+def test_a_compiled_run_trains_and_its_checkpoint_loads(stores, tmp_path):
+    """train.compile (about a minute of compilation, so in make long): the parameter names stay, so the
+    checkpoint loads into an uncompiled policy."""
+    from advdex_policy import load_checkpoint
+
+    out = tmp_path / "compiled"
+    args = tiny_args(
+        stores["human_glove"], steps=3, out=out, extra=["--set=train.compile=true", "--set=policy.backbone=cnn"]
+    )
+    code, _, err = invoke(main, *args)
+    assert code == 0, err
+    assert load_checkpoint(out).config.backbone == "cnn"
