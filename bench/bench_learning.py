@@ -314,12 +314,12 @@ def curve(args) -> None:
     work = args.work / "curve"
     work.mkdir(parents=True, exist_ok=True)
     log = work / "log.txt"
-    runs = [baseline_run(work, policy, args.task, args, log) for policy in BASELINES]
+    merge_runs(args.curve, [baseline_run(work, policy, args.task, args, log) for policy in BASELINES])
     for n in args.demos:
         for learner in args.learner or ["default"]:
-            runs.append(curve_run(work, learner, args.task, n, args, log))
-            print(json.dumps(runs[-1]), flush=True)
-    merge_runs(args.curve, runs)
+            run = curve_run(work, learner, args.task, n, args, log)
+            merge_runs(args.curve, [run])  # each run as it ends: a session cut short keeps what it finished
+            print(json.dumps(run), flush=True)
     if args.plot:
         plot_curve(args.curve, args.plot_out)
 
