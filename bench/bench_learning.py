@@ -310,6 +310,29 @@ def plot_curve(path: Path, image: Path) -> None:
     figure.savefig(image, dpi=120, bbox_inches="tight")
 
 
+def curve_table(path: Path) -> str:
+    """The curve file as the Markdown table of docs/policy.md: one row per run, baselines first."""
+    runs = json.loads(path.read_text())["runs"]
+    order = {name: k for k, name in enumerate((*BASELINES, *LEARNERS))}
+    rows = [
+        "| learner | demos | replan | samples seen (steps x batch) | train wall s | held-out wrist over the chunk, mm "
+        "(hold still) | fingers, rad (hold still) | closed loop |",
+        "|---|--:|--:|--:|--:|--:|--:|--:|",
+    ]
+    for r in sorted(runs, key=lambda r: (order.get(r["learner"], 99), r["demos"] or 0, r["replan"])):
+        loop = r["open_loop"]
+        wrist = f"{loop['mwte_mm']['model']:.0f} ({loop['mwte_mm']['hold_still']:.0f})" if loop else ""
+        fingers = (
+            loop and f"{loop['joint_angle_err_rad']['model']:.3f} ({loop['joint_angle_err_rad']['hold_still']:.3f})"
+        )
+        samples = f"{r['steps'] * r['batch']:,}" if r["batch"] else ""
+        rows.append(
+            f"| {r['learner']} | {r['demos'] or ''} | {r['replan']} | {samples} | {r['wall_s'] or ''} | {wrist} | "
+            f"{fingers or ''} | {r['successes']}/{r['trials']} |"
+        )
+    return "\n".join(rows)
+
+
 def curve(args) -> None:
     work = args.work / "curve"
     work.mkdir(parents=True, exist_ok=True)
@@ -341,7 +364,14 @@ def main() -> None:
     parser.add_argument("--curve", type=Path, default=BENCH / "results" / "learning_curve.json")
     parser.add_argument("--plot", action="store_true", help="draw --plot-out from --curve")
     parser.add_argument("--plot-out", type=Path, default=BENCH.parent / "docs" / "img" / "learning_curve.png")
+    parser.add_argument("--table", action="store_true", help="print --curve as a Markdown table and stop")
     args = parser.parse_args()
+    if args.table:
+        print(curve_table(args.curve))
+        return
+    if args.plot and not args.demos:
+        plot_curve(args.curve, args.plot_out)
+        return
     if args.demos:
         os.environ.setdefault("MUJOCO_GL", "egl")
         curve(args)
