@@ -276,10 +276,8 @@ def merge_runs(path: Path, runs: list[dict]) -> None:
 
     old = json.loads(path.read_text())["runs"] if path.exists() else []
     new = {key(r) for r in runs}
-    commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, cwd=BENCH).stdout.strip()
     path.parent.mkdir(parents=True, exist_ok=True)
     record = {
-        "commit": commit,
         "machine": f"{platform.machine()}, {os.cpu_count()} cores, {platform.processor() or platform.platform()}",
         "command": " ".join(sys.argv),
         "runs": [r for r in old if key(r) not in new] + runs,
@@ -333,14 +331,21 @@ def curve_table(path: Path) -> str:
     return "\n".join(rows)
 
 
+def head_commit() -> str:
+    return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, cwd=BENCH).stdout.strip()
+
+
 def curve(args) -> None:
+    """Every run records the commit it ran at: a curve spans sessions, and the simulator changes between them."""
+    commit = head_commit()
     work = args.work / "curve"
     work.mkdir(parents=True, exist_ok=True)
     log = work / "log.txt"
-    merge_runs(args.curve, [baseline_run(work, policy, args.task, args, log) for policy in BASELINES])
+    baselines = [baseline_run(work, policy, args.task, args, log) for policy in BASELINES]
+    merge_runs(args.curve, [{**run, "commit": commit} for run in baselines])
     for n in args.demos:
         for learner in args.learner or ["default"]:
-            run = curve_run(work, learner, args.task, n, args, log)
+            run = {**curve_run(work, learner, args.task, n, args, log), "commit": commit}
             merge_runs(args.curve, [run])  # each run as it ends: a session cut short keeps what it finished
             print(json.dumps(run), flush=True)
     if args.plot:

@@ -35,7 +35,7 @@ def test_the_curve_stages_run_on_four_tiny_demos(tmp_path):
     runs = json.loads(curve.read_text())["runs"]
     assert sorted(r["learner"] for r in runs) == ["default", "hold", "oracle-mlp", "regression", "scripted"]
     fields = {"learner", "task", "demos", "demo_seed", "train_args", "replan", "steps", "batch", "wall_s"}
-    fields |= {"open_loop", "successes", "trials"}
+    fields |= {"open_loop", "successes", "trials", "commit"}
     for run in runs:
         assert fields <= run.keys() and run["trials"] == 1 and 0 <= run["successes"] <= 1
         if run["demos"] is not None:
