@@ -357,7 +357,8 @@ def test_overwrite_and_keep_failures(tmp_path):
         (["--embodiment", "mano", "--task", TASK, "--labels", "mocap"], "unknown --labels 'mocap'; expected one of"),
         (
             ["--embodiment", "mano", "--task", "push_cube", "--objects", "unseen"],
-            "task 'push_cube' has no unseen_objects variant (--objects unseen); it has --env shifted; --objects unseen "
+            "task 'push_cube' has no unseen_objects variant (--objects unseen); it has --env shifted, --env hoi4d; "
+            "--objects unseen "
             "works for grasp_single, grasp_multi",
         ),
         (
@@ -375,6 +376,11 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, args, message):
     assert code == 2 and out == "" and err.startswith("error: ") and len(err.strip().splitlines()) == 1
     assert message in err
     assert not (tmp_path / "d").exists()
+
+
+def test_table1_splits_are_variants_of_demos():
+    assert demos.variant_for("grasp_single", objects="omnishare") == "omnishare_unseen"
+    assert demos.variant_for("grasp_single", env="hoi4d") == "hoi4d"
 
 
 def test_help_says_which_tasks_have_which_variant():

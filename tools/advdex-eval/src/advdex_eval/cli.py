@@ -70,7 +70,7 @@ def trials(
     variant: Annotated[str, typer.Option(help="scene variant (advdex_eval.tasks.VARIANTS)")] = "default",
     n_trials: Annotated[int | None, typer.Option("--trials", help="the first N of each task's 20 trials")] = None,
     seed: Annotated[int, typer.Option(help="seed of the trials' initial configurations")] = 0,
-    workers: Annotated[int, typer.Option(min=1, help="worker processes")] = 1,
+    workers: Annotated[int, typer.Option(min=0, help="worker processes (0: in this process)")] = 1,
     shard: Annotated[str | None, typer.Option(help="I/N: run every N-th trial starting at I (0-based)")] = None,
     control_hz: Annotated[float, typer.Option(min=0.1, help="control rate (physics runs at 500 Hz)")] = 10.0,
     replan: Annotated[int, typer.Option(min=1, help="chunk steps executed before the policy replans")] = 8,
@@ -143,7 +143,7 @@ def trials(
         grasp_margin=grasp_margin,
         video=video,
         video_size=video_size,
-        threads=worker_threads(workers),
+        threads=worker_threads(max(1, workers)),
     )
     note(
         f"{len(mine)} trials ({len(names)} tasks{f', shard {shard}' if shard else ''}) of {spec.label} on "

@@ -17,8 +17,10 @@ import typer
 from advdex_common.cli import note
 from advdex_common.errors import InputError
 
-OBJECTS = {"seen": "default", "unseen": "unseen_objects"}  # --objects -> variant
-ENVS = {"default": "default", "shifted": "unseen_env"}  # --env -> variant
+# --objects / --env -> the task variant (docs/tasks.md, "Variants"); omnishare and hoi4d are the splits of the
+# paper's Table 1 (novel object categories; a new environment, camera and hand appearance)
+OBJECTS = {"seen": "default", "unseen": "unseen_objects", "omnishare": "omnishare_unseen"}
+ENVS = {"default": "default", "shifted": "unseen_env", "hoi4d": "hoi4d"}
 LABELS = ("glove", "video")
 DOMAINS = {"mano": "human_glove", "dexh13": "dexh13", "gripper": "gripper"}
 VIDEO_DOMAIN = "human_video"
@@ -90,8 +92,11 @@ def check_request(
 
 # ------------------------------------------------------------------------------------------------ the command
 
-OBJECTS_HELP = "seen, or unseen: the unseen_objects variant (grasp_single and grasp_multi have it)"
-ENV_HELP = "default, or shifted: the unseen_env variant (every task has it)"
+OBJECTS_HELP = (
+    "seen; unseen: the unseen_objects variant; omnishare: omnishare_unseen, novel categories "
+    "(grasp_single and grasp_multi have it)"
+)
+ENV_HELP = "default; shifted: the unseen_env variant; hoi4d: the hoi4d variant (every task has it)"
 
 
 def demos_command(

@@ -10,6 +10,7 @@ from pathlib import Path
 
 from advdex_common.cli import progress
 from advdex_common.signals import interrupt_on_signals
+from advdex_eval.runner.local import run_local
 from advdex_eval.runner.plan import Trial
 from advdex_eval.runner.results import ResultsDir, summarize
 from advdex_eval.runner.workers import WorkerConfig, run_pool
@@ -44,7 +45,8 @@ def evaluate(
     start, interrupted = time.perf_counter(), False
     try:
         with interrupt_on_signals():
-            records = run_pool(trials, config, workers, timeout_s)
+            # workers 0: in this process, as `demos --workers 0` (no crash or timeout protection)
+            records = run_local(trials, config) if workers == 0 else run_pool(trials, config, workers, timeout_s)
             try:
                 for _ in progress(trials, "trials", quiet=quiet):
                     results.add(next(records))

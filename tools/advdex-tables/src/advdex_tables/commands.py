@@ -1,0 +1,65 @@
+"""The toolkit's commands, run in this process exactly as their command lines say, and stages that are skipped
+when their output exists.
+
+A target runs a few dozen commands; as separate processes each would pay the start of torch and MuJoCo (4-10 s
+on this 2-core CPU), more than the smoke profile's whole budget. So a command line (``["advdex-train", "train",
+...]``) runs through its tool's typer app in this process, its stdout captured, and the same line goes into the
+result files: a user can run it as it is."""
+
+from __future__ import annotations
+
+import importlib
+import io
+import shlex
+from contextlib import redirect_stdout
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import typer
+
+APPS = {  # console script -> its typer app (the tools' pyproject.toml [project.scripts])
+    "advdex-eval": "advdex_eval.cli",
+    "advdex-train": "advdex_train.cli",
+    "jaas-map": "jaas_map.cli",
+    "hand-metrics": "hand_metrics.cli",
+}
+
+
+class CommandFailed(RuntimeError):
+    """A command ended with a non-zero exit code (its own error line is already on stderr)."""
+
+
+def run_command(command: list[str]) -> list[str]:
+    """Run one command line of the toolkit in this process; the lines it printed on stdout (its outputs' paths).
+    Bad input raises the tool's InputError, which the caller's CLI reports as exit 2."""
+    tool, *args = command
+    app = importlib.import_module(APPS[tool]).app
+    out = io.StringIO()
+    with redirect_stdout(out):
+        try:
+            code = typer.main.get_command(app).main(args=args, prog_name=tool, standalone_mode=False)
+        except typer.Exit as exit_:
+            code = exit_.exit_code
+    if code not in (0, None):
+        raise CommandFailed(f"{shlex.join(command)} exited {code}")
+    return [line for line in out.getvalue().splitlines() if line.strip()]
+
+
+@dataclass
+class Log:
+    """The command lines a target ran or found done, in order, for its result files."""
+
+    commands: list[dict] = field(default_factory=list)
+
+    def stage(self, target: Path, *commands: list[str]) -> Path:
+        """Run ``commands`` unless ``target`` exists (every tool writes its output atomically, so an existing
+        target is a finished stage); record them either way."""
+        done = Path(target).exists()
+        for command in commands:
+            if not done:
+                run_command(command)
+            self.commands.append({"command": shlex.join(command), "skipped": done})
+        return Path(target)
+
+    def record(self, command: list[str], skipped: bool) -> None:
+        self.commands.append({"command": shlex.join(command), "skipped": skipped})
