@@ -11,11 +11,14 @@ from __future__ import annotations
 import importlib
 import io
 import shlex
+from collections.abc import Callable
 from contextlib import redirect_stdout
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import typer
+
+from advdex_common.files import write_text
 
 APPS = {  # console script -> its typer app (the tools' pyproject.toml [project.scripts])
     "advdex-eval": "advdex_eval.cli",
@@ -51,10 +54,10 @@ class Log:
 
     commands: list[dict] = field(default_factory=list)
 
-    def stage(self, target: Path, *commands: list[str]) -> Path:
-        """Run ``commands`` unless ``target`` exists (every tool writes its output atomically, so an existing
-        target is a finished stage); record them either way."""
-        done = Path(target).exists()
+    def stage(self, target: Path, *commands: list[str], done: Callable[[Path], bool] = Path.exists) -> Path:
+        """Run ``commands`` unless ``done(target)`` (by default: it exists; every tool writes its output
+        atomically, so an existing target is a finished stage); record them either way."""
+        done = done(Path(target))
         for command in commands:
             if not done:
                 run_command(command)
@@ -63,3 +66,11 @@ class Log:
 
     def record(self, command: list[str], skipped: bool) -> None:
         self.commands.append({"command": shlex.join(command), "skipped": skipped})
+
+    def output(self, target: Path, command: list[str]) -> Path:
+        """A stage whose result is the command's stdout (a ``--json`` summary), written to ``target``."""
+        done = Path(target).exists()
+        if not done:
+            write_text(Path(target), "\n".join(run_command(command)) + "\n")
+        self.record(command, skipped=done)
+        return Path(target)

@@ -1,0 +1,64 @@
+"""Training stages: a recipe on a mixture, to a checkpoint that is done when it holds its last step. A killed
+run that saved a checkpoint goes on with ``advdex-train --resume``; one killed before its first save starts
+again."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from advdex_tables.commands import Log, run_command
+from advdex_tables.profiles import Profile
+
+
+def mix_args(stores: list[tuple[Path, int]]) -> list[str]:
+    return [arg for store, weight in stores for arg in ("--mix", f"{store}:{weight}")]
+
+
+def saved_step(ckpt: Path) -> int | None:
+    """The step of the checkpoint at ``ckpt``, None when there is none."""
+    try:
+        return int(json.loads((ckpt / "config.json").read_text())["step"])
+    except FileNotFoundError:
+        return None
+
+
+def train(
+    log: Log,
+    ckpt: Path,
+    recipe: str,
+    stores: list[tuple[Path, int]],
+    profile: Profile,
+    *,
+    steps: int,
+    seed: int = 0,
+    init: Path | None = None,
+) -> Path:
+    """``advdex-train train`` of ``recipe`` on ``stores`` (store, weight) for ``steps`` steps into ``ckpt``;
+    ``init``: post-training from that checkpoint (``--stage posttrain``)."""
+    save = max(1, steps // 4)  # a killed run loses at most a quarter
+    command = ["advdex-train", "train", *mix_args(stores), "--recipe", recipe, "--steps", str(steps)]
+    command += ["--batch", str(profile.batch), "--seed", str(seed), "--workers", "0", "--save-every", str(save)]
+    command += ["--eval-every", str(steps), "--log-every", str(max(1, steps // 20)), *profile.sets()]
+    if init is not None:
+        command += ["--stage", "posttrain", "--init", str(init)]
+    command += ["--out", str(ckpt), "--overwrite", "--quiet"]
+    step = saved_step(ckpt)
+    if step is not None and step >= steps:
+        log.record(command, skipped=True)
+        return ckpt
+    if step is None:
+        run_command(command)
+        log.record(command, skipped=False)
+    else:
+        resume = ["advdex-train", "train", "--resume", str(ckpt), "--steps", str(steps), "--workers", "0", "--quiet"]
+        run_command(resume)
+        log.record(resume, skipped=False)
+    return ckpt
+
+
+def predict(log: Log, ckpt: Path, store: Path, out: Path, profile: Profile) -> Path:
+    """``advdex-eval predict``: the checkpoint's chunks at every ``profile.every``-th frame of the store (frame 0,
+    each episode's first chunk, always among them)."""
+    command = ["advdex-eval", "predict", "--ckpt", str(ckpt), str(store), "--every", str(profile.every)]
+    return log.stage(out, [*command, "--seed", "0", "--out", str(out), "--overwrite", "--quiet"])
