@@ -3,7 +3,8 @@ SHELL := bash
 UV := $(shell command -v uv 2>/dev/null || { python3 -m pip install --quiet uv >&2 && command -v uv || echo python3 -m uv; })
 RUN := $(UV) run --frozen
 
-.PHONY: sync demo test fuzz long bench lint format
+.PHONY: sync demo test fuzz long bench lint format table1 tsne table2 table3 fewshot
+PROFILE ?= small
 
 # --compile-bytecode: every tool starts without compiling its imports (torch's alone take seconds), also where
 # Python may not write .pyc files (PYTHONDONTWRITEBYTECODE, read-only installs).
@@ -23,6 +24,10 @@ fuzz: sync
 # the full matrices behind quick tests: every long-running command interrupted by SIGINT and by SIGTERM
 long: sync
 	$(RUN) pytest -m long tests/test_interrupts.py
+
+# the paper's tables and figures (docs/tables.md): PROFILE=smoke (minutes, any numbers), small (this CPU), paper
+table1 tsne table2 table3 fewshot: sync
+	$(RUN) advdex-tables $@ --profile $(PROFILE)
 
 bench: sync
 	$(RUN) python bench/run_all.py

@@ -53,29 +53,41 @@ def run_target(
     work: Path | None,
     results: Path | None,
     quiet: bool,
-    build: Callable[[Log, Path, Profile], dict],
+    build: Callable[[Log, Path, Profile, Path], dict],
     render: Callable[[dict, Profile], str],
-    seeds: Callable[[Profile], list[int]] = lambda p: list(p.seeds),
 ) -> None:
     """Run ``build`` (the stages and the scoring), then write ``<target>.json`` and ``<target>.md`` with the
-    provenance; stdout gets their paths."""
+    provenance; stdout gets their paths, and the figures'."""
     from advdex_tables import provenance
 
     profile = get_profile(profile_name)
     work = work or Path("out/tables") / profile.name
     results = results or Path("results") / profile.name
+    results.mkdir(parents=True, exist_ok=True)
     started, log = time.time(), Log()
-    result = build(log, work, profile)
-    record = provenance.record(target, profile.name, seeds(profile), log.commands, started)
+    result = build(log, work, profile, results)
+    record = provenance.record(target, profile.name, [*profile.seeds], log.commands, started)
     text = render(result, profile)
     if profile.name == "smoke":
         text = SMOKE_NOTE + "\n\n" + text
-    results.mkdir(parents=True, exist_ok=True)
     paths = [write_json(results / f"{target}.json", {**result, "provenance": record})]
-    paths.append(write_text(results / f"{target}.md", text + _provenance_markdown(record)))
+    paths.append(write_text(results / f"{target}.md", f"# {TITLES[target]}\n\n{text}{_provenance_markdown(record)}"))
     note(text, quiet=quiet)
     for path in paths + [Path(p) for p in result.get("figures", [])]:
         emit(str(path))
+
+
+TITLES = {
+    "table1": "Table 1: hand-action prediction on unseen data (mm)",
+    "tsne": "Figure 4: t-SNE of z_t, without and with the GRL",
+    "table2": "Table 2: success rates on the seen tasks, unseen objects and environment (%)",
+    "table3": "Table 3: success rates on the human-only tasks via co-training (%)",
+    "fewshot": "Few-shot fine-tuning: grasp_single success at 0, 5 and 20 demonstrations (%)",
+}
+
+
+def _without_results(build):
+    return lambda log, work, profile, results: build(log, work, profile)
 
 
 @app.command()
@@ -83,10 +95,49 @@ def table1(
     profile: ProfileOption = "small", work: WorkOption = None, results: ResultsOption = None, quiet: QuietOption = False
 ) -> None:
     """Table 1: hand-action prediction (d_h-o, MPJPE, MWTE in mm) on OmniShare-Unseen and HOI4D, open loop."""
-    from advdex_tables.table1 import markdown
-    from advdex_tables.table1 import table1 as build
+    from advdex_tables.table1 import markdown, table1
 
-    run_target("table1", profile, work, results, quiet, build, markdown)
+    run_target("table1", profile, work, results, quiet, _without_results(table1), markdown)
+
+
+@app.command()
+def tsne(
+    profile: ProfileOption = "small", work: WorkOption = None, results: ResultsOption = None, quiet: QuietOption = False
+) -> None:
+    """Figure 4: t-SNE panels of z_t in pretraining and post-training, without and with the GRL."""
+    from advdex_tables.figure4 import figure4, markdown
+
+    run_target("tsne", profile, work, results, quiet, figure4, markdown)
+
+
+@app.command()
+def table2(
+    profile: ProfileOption = "small", work: WorkOption = None, results: ResultsOption = None, quiet: QuietOption = False
+) -> None:
+    """Table 2: closed-loop success on the five seen tasks, unseen objects and the unseen environment."""
+    from advdex_tables.closed_loop import table2, table2_markdown
+
+    run_target("table2", profile, work, results, quiet, _without_results(table2), table2_markdown)
+
+
+@app.command()
+def table3(
+    profile: ProfileOption = "small", work: WorkOption = None, results: ResultsOption = None, quiet: QuietOption = False
+) -> None:
+    """Table 3: closed-loop success on the four human-only tasks after co-training."""
+    from advdex_tables.closed_loop import table3, table3_markdown
+
+    run_target("table3", profile, work, results, quiet, _without_results(table3), table3_markdown)
+
+
+@app.command()
+def fewshot(
+    profile: ProfileOption = "small", work: WorkOption = None, results: ResultsOption = None, quiet: QuietOption = False
+) -> None:
+    """The few-shot figure: grasp_single success at 0, 5 and 20 DexH13 demonstrations."""
+    from advdex_tables.closed_loop import fewshot, fewshot_markdown
+
+    run_target("fewshot", profile, work, results, quiet, fewshot, fewshot_markdown)
 
 
 def main() -> None:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import importlib
 import io
 import shlex
+import time
 from collections.abc import Callable
 from contextlib import redirect_stdout
 from dataclasses import dataclass, field
@@ -59,18 +60,21 @@ class Log:
         atomically, so an existing target is a finished stage); record them either way."""
         done = done(Path(target))
         for command in commands:
-            if not done:
-                run_command(command)
-            self.commands.append({"command": shlex.join(command), "skipped": done})
+            self.run(command, skip=done)
         return Path(target)
 
-    def record(self, command: list[str], skipped: bool) -> None:
-        self.commands.append({"command": shlex.join(command), "skipped": skipped})
+    def run(self, command: list[str], skip: bool = False) -> list[str]:
+        """Run (unless ``skip``) and record one command line with its wall time; its stdout lines."""
+        start = time.perf_counter()
+        lines = [] if skip else run_command(command)
+        wall = None if skip else round(time.perf_counter() - start, 2)
+        self.commands.append({"command": shlex.join(command), "skipped": skip, "wall_s": wall})
+        return lines
 
     def output(self, target: Path, command: list[str]) -> Path:
         """A stage whose result is the command's stdout (a ``--json`` summary), written to ``target``."""
         done = Path(target).exists()
+        lines = self.run(command, skip=done)
         if not done:
-            write_text(Path(target), "\n".join(run_command(command)) + "\n")
-        self.record(command, skipped=done)
+            write_text(Path(target), "\n".join(lines) + "\n")
         return Path(target)

@@ -7,7 +7,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from advdex_tables.commands import Log, run_command
+from advdex_tables.commands import Log
 from advdex_tables.profiles import Profile
 
 
@@ -44,16 +44,10 @@ def train(
         command += ["--stage", "posttrain", "--init", str(init)]
     command += ["--out", str(ckpt), "--overwrite", "--quiet"]
     step = saved_step(ckpt)
-    if step is not None and step >= steps:
-        log.record(command, skipped=True)
-        return ckpt
-    if step is None:
-        run_command(command)
-        log.record(command, skipped=False)
+    if step is None or step >= steps:
+        log.run(command, skip=step is not None)
     else:
-        resume = ["advdex-train", "train", "--resume", str(ckpt), "--steps", str(steps), "--workers", "0", "--quiet"]
-        run_command(resume)
-        log.record(resume, skipped=False)
+        log.run(["advdex-train", "train", "--resume", str(ckpt), "--steps", str(steps), "--workers", "0", "--quiet"])
     return ckpt
 
 

@@ -1,0 +1,110 @@
+"""Figure 4 (``advdex-tables tsne``): z_t during pretraining and post-training, without and with the GRL.
+
+(a) no-adv and (b) ours pretrained on the mixture (Table 1's seed-0 checkpoints), their features over the
+mixture's stores; (c) no-adv and (d) ours post-trained from them on DexH13 demonstrations beside the glove store
+(1:1, so that the adversary has two domains to blur), their features over those two stores. Each panel is
+``advdex-train tsne``'s PNG, with its silhouette score and held-out probe (95% interval over episodes)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from advdex_common.files import write_atomic
+from advdex_tables.commands import Log
+from advdex_tables.data import Source, build_store, mixture_stores
+from advdex_tables.profiles import Profile
+from advdex_tables.table1 import pretrained
+from advdex_tables.training import train
+
+PANELS = {  # panel -> (stage, recipe)
+    "a": ("pretraining", "no-adv"),
+    "b": ("pretraining", "ours"),
+    "c": ("post-training", "no-adv"),
+    "d": ("post-training", "ours"),
+}
+ROBOT = Source("dexh13-grasp_single", "dexh13", "grasp_single", seed=5)
+
+
+def panel_numbers(summary: dict) -> dict:
+    keys = ("silhouette", "probe_balanced_accuracy", "probe_chance", "probe_ci_low", "probe_ci_high",
+            "probe_n_heldout_episodes", "points")  # fmt: skip
+    return {k: summary[k] for k in keys}
+
+
+def figure4(log: Log, work: Path, profile: Profile, results: Path) -> dict:
+    mixture = mixture_stores(log, work, profile)
+    glove = mixture[0][0]
+    robot = build_store(log, work, ROBOT, profile.robot_demos, profile.image_size)
+    panels = {}
+    for panel, (stage, recipe) in PANELS.items():
+        ckpt = pretrained(log, work, profile, recipe, seed=0)
+        stores = [store for store, _ in mixture]
+        if stage == "post-training":
+            post = work / "runs" / f"posttrain-{recipe}-figure4"
+            ckpt = train(log, post, recipe, [(robot, 1), (glove, 1)], profile, steps=profile.posttrain_steps,
+                         init=ckpt)  # fmt: skip
+            stores = [robot, glove]
+        features = work / "features" / f"figure4-{panel}.npz"
+        log.stage(features, ["advdex-train", "features", "--ckpt", str(ckpt), *map(str, stores), "--out", str(features),
+                             "--per-store", str(profile.features), "--seed", "0", "--overwrite"])  # fmt: skip
+        plot = results / f"figure4-{panel}.png"
+        numbers = work / "features" / f"figure4-{panel}.tsne.json"
+        command = ["advdex-train", "tsne", str(features), "--out", str(plot), "--seed", "0", "--json", "--overwrite"]
+        log.output(numbers, command)
+        if not plot.exists():  # the results folder was cleaned: draw it again
+            numbers.unlink()
+            log.output(numbers, command)
+        summary = json.loads(numbers.read_text())
+        panels[panel] = {"stage": stage, "recipe": recipe, "grl": recipe == "ours", "checkpoint": str(ckpt),
+                         "stores": [str(s) for s in stores], "plot": str(plot), **panel_numbers(summary)}  # fmt: skip
+    figure = results / "figure4.png"
+    compose(panels, figure)
+    return {"panels": panels, "figures": [str(figure), *(p["plot"] for p in panels.values())]}
+
+
+def caption(panel: str, p: dict) -> str:
+    sil = "n/a" if p["silhouette"] is None else f"{p['silhouette']:.2f}"
+    if p["probe_balanced_accuracy"] is None:
+        probe = "n/a"
+    else:
+        probe = f"{p['probe_balanced_accuracy']:.2f} (chance {p['probe_chance']:.2f}"
+        if p["probe_ci_low"] is not None:
+            probe += f", 95% {p['probe_ci_low']:.2f}-{p['probe_ci_high']:.2f}, {p['probe_n_heldout_episodes']} ep."
+        probe += ")"
+    grl = "with" if p["grl"] else "without"
+    return f"({panel}) {p['stage']}, {grl} GRL\nsilhouette {sil}; held-out probe {probe}"
+
+
+def compose(panels: dict, out: Path) -> None:
+    """The four panels side by side in one PNG, each captioned with its numbers."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.image as mpimg
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.5 * len(panels), 5.2), dpi=120)
+    for ax, (name, p) in zip(axes, panels.items(), strict=True):
+        ax.imshow(mpimg.imread(p["plot"]))
+        ax.set_axis_off()
+        ax.set_title(caption(name, p), fontsize=8)
+    fig.tight_layout()
+    write_atomic(out, lambda tmp: fig.savefig(tmp, format="png"))
+    plt.close(fig)
+
+
+def markdown(result: dict, profile: Profile) -> str:
+    lines = ["| panel | stage | GRL | silhouette | held-out probe balanced accuracy (chance) | 95% over episodes | plot |",
+             "|---|---|---|--:|--:|--:|---|"]  # fmt: skip
+    fmt = lambda v: "n/a" if v is None else f"{v:.3f}"  # noqa: E731
+    for name, p in result["panels"].items():
+        interval = "n/a" if p["probe_ci_low"] is None else (
+            f"{fmt(p['probe_ci_low'])}-{fmt(p['probe_ci_high'])} ({p['probe_n_heldout_episodes']} episodes)")
+        lines.append(f"| ({name}) | {p['stage']} | {'with' if p['grl'] else 'without'} | {fmt(p['silhouette'])} | "
+                     f"{fmt(p['probe_balanced_accuracy'])} ({fmt(p['probe_chance'])}) | {interval} | "
+                     f"{Path(p['plot']).name} |")  # fmt: skip
+    lines += ["", "The paper's Figure 4 (its t-SNE panels) shows separate clusters without the GRL (a, c) and more "
+              "overlap with it (b, d); it gives no numbers. A lower silhouette and a probe nearer chance mean less "
+              "domain information in z_t."]  # fmt: skip
+    return "\n".join(lines) + "\n"
