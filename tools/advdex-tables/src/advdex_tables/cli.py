@@ -3,6 +3,7 @@ stages under ``--work`` (skipped when their file exists) and its result files un
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -141,4 +142,5 @@ def fewshot(
 
 
 def main() -> None:
+    os.environ.setdefault("MUJOCO_GL", "egl")  # before anything imports mujoco: it picks its GL backend then
     run_cli(app)

@@ -52,8 +52,13 @@ TABLE3_ROWS = {
     "w/o Adv (Post-train)": ("ours", "no-adv"),
     "Ours": ("ours", "ours"),
 }
-FEWSHOT_ROWS = {"pi0.5": "pi05-style", "VITRA": "vitra-style", "w/o OmniShare": "no-omnishare",
-                "w/o Adv": "no-adv", "Ours": "ours"}  # fmt: skip
+FEWSHOT_ROWS = {
+    "pi0.5": "pi05-style",
+    "VITRA": "vitra-style",
+    "w/o OmniShare": "no-omnishare",
+    "w/o Adv": "no-adv",
+    "Ours": "ours",
+}
 
 
 def check_ready(target: str, profile: Profile) -> None:
@@ -73,9 +78,28 @@ def _complete(summary: Path) -> bool:
 def run_trials(log: Log, work: Path, ckpt: Path, name: str, tasks: str, variant: str, profile: Profile) -> dict:
     """``advdex-eval trials`` of the checkpoint (the first ``profile.trials`` of each task's 20); its summary."""
     out = work / "trials" / name
-    command = ["advdex-eval", "trials", "--policy", str(ckpt), "--tasks", tasks, "--variant", variant,
-               "--trials", str(profile.trials), "--seed", "0", "--workers", "0", "--image-size",
-               str(profile.image_size), "--out", str(out), "--overwrite", "--quiet"]  # fmt: skip
+    command = [
+        "advdex-eval",
+        "trials",
+        "--policy",
+        str(ckpt),
+        "--tasks",
+        tasks,
+        "--variant",
+        variant,
+        "--trials",
+        str(profile.trials),
+        "--seed",
+        "0",
+        "--workers",
+        "0",
+        "--image-size",
+        str(profile.image_size),
+        "--out",
+        str(out),
+        "--overwrite",
+        "--quiet",
+    ]
     if profile.time_limit is not None:
         command += ["--time-limit", str(profile.time_limit)]
     log.stage(out / "summary.json", command, done=_complete)
@@ -89,8 +113,9 @@ def _cell(summary: dict, task: str) -> dict:
 
 def _posttrained(log: Log, work: Path, profile: Profile, pre: str | None, post: str, stores, name: str) -> Path:
     init = None if pre is None else pretrained(log, work, profile, pre, seed=0)
-    return train(log, work / "runs" / f"posttrain-{name}", post, stores, profile, steps=profile.posttrain_steps,
-                 init=init)  # fmt: skip
+    return train(
+        log, work / "runs" / f"posttrain-{name}", post, stores, profile, steps=profile.posttrain_steps, init=init
+    )
 
 
 def _robot_stores(log: Log, work: Path, profile: Profile) -> list[tuple[Path, int]]:
@@ -121,8 +146,9 @@ def table3(log: Log, work: Path, profile: Profile) -> dict:
     for row, (pre, post) in TABLE3_ROWS.items():
         ckpt = _posttrained(log, work, profile, pre, post, robot + human, f"table3-{pre}-{post}")
         summary = run_trials(log, work, ckpt, f"table3-{pre}-{post}", ",".join(HUMAN_ONLY_TASKS), "default", profile)
-        rows[row] = {column: _cell(summary, task) for column, task in zip(paper.TABLE3_COLUMNS, HUMAN_ONLY_TASKS,
-                                                                          strict=True)}  # fmt: skip
+        rows[row] = {
+            column: _cell(summary, task) for column, task in zip(paper.TABLE3_COLUMNS, HUMAN_ONLY_TASKS, strict=True)
+        }
     return {"rows": rows, "columns": list(paper.TABLE3_COLUMNS)}
 
 
@@ -135,8 +161,15 @@ def fewshot(log: Log, work: Path, profile: Profile, results: Path) -> dict:
             ckpt = pretrained(log, work, profile, recipe, seed=0)
             if shots:
                 store = build_store(log, work, FEW_SHOT, shots, profile.image_size)
-                ckpt = train(log, work / "runs" / f"fewshot-{recipe}-{shots}", recipe, [(store, 1)], profile,
-                             steps=profile.posttrain_steps, init=ckpt)  # fmt: skip
+                ckpt = train(
+                    log,
+                    work / "runs" / f"fewshot-{recipe}-{shots}",
+                    recipe,
+                    [(store, 1)],
+                    profile,
+                    steps=profile.posttrain_steps,
+                    init=ckpt,
+                )
             summary = run_trials(log, work, ckpt, f"fewshot-{recipe}-{shots}", "grasp_single", "default", profile)
             rows[row][str(shots)] = _cell(summary, "grasp_single")
     figure = results / "fewshot.png"
@@ -159,8 +192,14 @@ def plot_fewshot(rows: dict, shots: tuple[int, ...], out: Path) -> None:
     for k, (row, cells) in enumerate(rows.items()):
         rates = np.array([100 * cells[str(s)]["rate"] for s in shots])
         ci = np.array([[100 * c for c in cells[str(s)]["ci95"]] for s in shots])
-        ax.bar(np.arange(len(shots)) + k * width, rates, width, yerr=[rates - ci[:, 0], ci[:, 1] - rates],
-               capsize=2, label=row)  # fmt: skip
+        ax.bar(
+            np.arange(len(shots)) + k * width,
+            rates,
+            width,
+            yerr=[rates - ci[:, 0], ci[:, 1] - rates],
+            capsize=2,
+            label=row,
+        )
     ax.set_xticks(np.arange(len(shots)) + 0.4 - width / 2, [f"{s} demos" for s in shots])
     ax.set_ylabel("grasp_single success (%)")
     ax.set_ylim(0, 100)
@@ -183,7 +222,9 @@ def markdown(result: dict, theirs: dict) -> str:
     lines = ["| Method | " + " | ".join(columns) + " |", "|---|" + "--:|" * len(columns)]
     for row, cells in result["rows"].items():
         paper_row = theirs.get(row, (None,) * len(columns))
-        lines.append(f"| {row} | " + " | ".join(_format(cells[c], p) for c, p in zip(columns, paper_row, strict=True)) + " |")
+        lines.append(
+            f"| {row} | " + " | ".join(_format(cells[c], p) for c, p in zip(columns, paper_row, strict=True)) + " |"
+        )
     return "\n".join(lines) + "\n"
 
 

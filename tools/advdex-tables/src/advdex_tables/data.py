@@ -44,10 +44,31 @@ SPLITS = {
 
 def demos_command(source: Source, n: int, image_size: int, out: Path) -> list[str]:
     return [
-        "advdex-eval", "demos", "--embodiment", source.embodiment, "--task", source.task, "-n", str(n),
-        "--labels", source.labels, "--objects", source.objects, "--env", source.env, "--seed", str(source.seed),
-        "--image-size", str(image_size), "--workers", "0", "--out", str(out), "--overwrite", "--quiet",
-    ]  # fmt: skip
+        "advdex-eval",
+        "demos",
+        "--embodiment",
+        source.embodiment,
+        "--task",
+        source.task,
+        "-n",
+        str(n),
+        "--labels",
+        source.labels,
+        "--objects",
+        source.objects,
+        "--env",
+        source.env,
+        "--seed",
+        str(source.seed),
+        "--image-size",
+        str(image_size),
+        "--workers",
+        "0",
+        "--out",
+        str(out),
+        "--overwrite",
+        "--quiet",
+    ]
 
 
 def build_store(log: Log, work: Path, source: Source, n: int, image_size: int) -> Path:
@@ -95,4 +116,3 @@ def check_no_leakage(training: list[Path], evaluation: dict[str, Path]) -> None:
         trained = {o.key for v in seen if v in GRASP_SETS for o in GRASP_SETS[v]}
         if objects & trained:
             raise AssertionError(f"leakage: {name}'s objects {sorted(objects & trained)} are in the training data")
-

@@ -27,8 +27,15 @@ ROBOT = Source("dexh13-grasp_single", "dexh13", "grasp_single", seed=5)
 
 
 def panel_numbers(summary: dict) -> dict:
-    keys = ("silhouette", "probe_balanced_accuracy", "probe_chance", "probe_ci_low", "probe_ci_high",
-            "probe_n_heldout_episodes", "points")  # fmt: skip
+    keys = (
+        "silhouette",
+        "probe_balanced_accuracy",
+        "probe_chance",
+        "probe_ci_low",
+        "probe_ci_high",
+        "probe_n_heldout_episodes",
+        "points",
+    )
     return {k: summary[k] for k in keys}
 
 
@@ -42,12 +49,26 @@ def figure4(log: Log, work: Path, profile: Profile, results: Path) -> dict:
         stores = [store for store, _ in mixture]
         if stage == "post-training":
             post = work / "runs" / f"posttrain-{recipe}-figure4"
-            ckpt = train(log, post, recipe, [(robot, 1), (glove, 1)], profile, steps=profile.posttrain_steps,
-                         init=ckpt)  # fmt: skip
+            ckpt = train(log, post, recipe, [(robot, 1), (glove, 1)], profile, steps=profile.posttrain_steps, init=ckpt)
             stores = [robot, glove]
         features = work / "features" / f"figure4-{panel}.npz"
-        log.stage(features, ["advdex-train", "features", "--ckpt", str(ckpt), *map(str, stores), "--out", str(features),
-                             "--per-store", str(profile.features), "--seed", "0", "--overwrite"])  # fmt: skip
+        log.stage(
+            features,
+            [
+                "advdex-train",
+                "features",
+                "--ckpt",
+                str(ckpt),
+                *map(str, stores),
+                "--out",
+                str(features),
+                "--per-store",
+                str(profile.features),
+                "--seed",
+                "0",
+                "--overwrite",
+            ],
+        )
         plot = results / f"figure4-{panel}.png"
         numbers = work / "features" / f"figure4-{panel}.tsne.json"
         command = ["advdex-train", "tsne", str(features), "--out", str(plot), "--seed", "0", "--json", "--overwrite"]
@@ -56,8 +77,15 @@ def figure4(log: Log, work: Path, profile: Profile, results: Path) -> dict:
             numbers.unlink()
             log.output(numbers, command)
         summary = json.loads(numbers.read_text())
-        panels[panel] = {"stage": stage, "recipe": recipe, "grl": recipe == "ours", "checkpoint": str(ckpt),
-                         "stores": [str(s) for s in stores], "plot": str(plot), **panel_numbers(summary)}  # fmt: skip
+        panels[panel] = {
+            "stage": stage,
+            "recipe": recipe,
+            "grl": recipe == "ours",
+            "checkpoint": str(ckpt),
+            "stores": [str(s) for s in stores],
+            "plot": str(plot),
+            **panel_numbers(summary),
+        }
     figure = results / "figure4.png"
     compose(panels, figure)
     return {"panels": panels, "figures": [str(figure), *(p["plot"] for p in panels.values())]}
@@ -94,17 +122,28 @@ def compose(panels: dict, out: Path) -> None:
     plt.close(fig)
 
 
+def _number(value: float | None) -> str:
+    return "n/a" if value is None else f"{value:.3f}"
+
+
 def markdown(result: dict, profile: Profile) -> str:
-    lines = ["| panel | stage | GRL | silhouette | held-out probe balanced accuracy (chance) | 95% over episodes | plot |",
-             "|---|---|---|--:|--:|--:|---|"]  # fmt: skip
-    fmt = lambda v: "n/a" if v is None else f"{v:.3f}"  # noqa: E731
+    """One row per panel: its silhouette and held-out probe with the probe's interval, and the plot's file."""
+    lines = [
+        "| panel | stage | GRL | silhouette | held-out probe balanced accuracy (chance) | 95% over episodes | plot |",
+        "|---|---|---|--:|--:|--:|---|",
+    ]
     for name, p in result["panels"].items():
-        interval = "n/a" if p["probe_ci_low"] is None else (
-            f"{fmt(p['probe_ci_low'])}-{fmt(p['probe_ci_high'])} ({p['probe_n_heldout_episodes']} episodes)")
-        lines.append(f"| ({name}) | {p['stage']} | {'with' if p['grl'] else 'without'} | {fmt(p['silhouette'])} | "
-                     f"{fmt(p['probe_balanced_accuracy'])} ({fmt(p['probe_chance'])}) | {interval} | "
-                     f"{Path(p['plot']).name} |")  # fmt: skip
-    lines += ["", "The paper's Figure 4 (its t-SNE panels) shows separate clusters without the GRL (a, c) and more "
-              "overlap with it (b, d); it gives no numbers. A lower silhouette and a probe nearer chance mean less "
-              "domain information in z_t."]  # fmt: skip
+        interval = "n/a"
+        if p["probe_ci_low"] is not None:
+            interval = (
+                f"{_number(p['probe_ci_low'])}-{_number(p['probe_ci_high'])} ({p['probe_n_heldout_episodes']} episodes)"
+            )
+        probe = f"{_number(p['probe_balanced_accuracy'])} ({_number(p['probe_chance'])})"
+        cells = [f"({name})", p["stage"], "with" if p["grl"] else "without", _number(p["silhouette"]), probe, interval]
+        lines.append("| " + " | ".join([*cells, Path(p["plot"]).name]) + " |")
+    lines += [
+        "",
+        "The paper's Figure 4 shows separate clusters without the GRL (a, c) and more overlap with it (b, d); it "
+        "gives no numbers. A lower silhouette and a probe nearer chance mean less domain information in z_t.",
+    ]
     return "\n".join(lines) + "\n"

@@ -50,10 +50,13 @@ def check(cells: dict[str, dict[str, dict[str, tuple[float, float]]]]) -> list[d
     results = []
     for ordering in ORDERINGS:
         failing = {
-            split: [m for m in METRICS if any(relation(cells[a][split][m], cells[b][split][m]) != ordering.relation
-                                              for a, b in ordering.pairs)]
+            split: [
+                m
+                for m in METRICS
+                if any(relation(cells[a][split][m], cells[b][split][m]) != ordering.relation for a, b in ordering.pairs)
+            ]
             for split in splits
-        }  # fmt: skip
+        }
         results.append(
             {
                 "ordering": ordering.text,

@@ -10,8 +10,15 @@ TABLE1 = {  # row -> split -> (d_h-o, MPJPE, MWTE)
     "w/o Adv": {"OmniShare-Unseen": (6.4, 4.9, 4.2), "HOI4D": (13.9, 13.3, 10.8)},
     "Ours": {"OmniShare-Unseen": (3.2, 2.8, 2.5), "HOI4D": (10.5, 7.2, 6.1)},
 }
-TABLE2_COLUMNS = ("Grasp Single Object", "Multi-Object Grasp", "Pour Water", "Push Cube", "Stack Bottle",
-                  "Unseen Objects", "Unseen Environment")  # fmt: skip
+TABLE2_COLUMNS = (
+    "Grasp Single Object",
+    "Multi-Object Grasp",
+    "Pour Water",
+    "Push Cube",
+    "Stack Bottle",
+    "Unseen Objects",
+    "Unseen Environment",
+)
 TABLE2 = {
     "pi0.5": (75.0, 60.0, 55.0, 85.0, 60.0, 35.0, 45.0),
     "VITRA": (70.0, 65.0, 40.0, 90.0, 70.0, 40.0, 35.0),

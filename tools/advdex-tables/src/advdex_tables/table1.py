@@ -29,8 +29,9 @@ INITIAL = "d_h-o init"
 def pretrained(log: Log, work: Path, profile: Profile, recipe: str, seed: int) -> Path:
     """The recipe pretrained on the mixture with this seed: one checkpoint every target shares."""
     mixture = mixture_stores(log, work, profile)
-    return train(log, work / "runs" / f"pretrain-{recipe}-seed{seed}", recipe, mixture, profile, steps=profile.steps,
-                 seed=seed)  # fmt: skip
+    return train(
+        log, work / "runs" / f"pretrain-{recipe}-seed{seed}", recipe, mixture, profile, steps=profile.steps, seed=seed
+    )
 
 
 def first_chunks(store: PredictionStore) -> PredictionStore:
@@ -42,8 +43,17 @@ def first_chunks(store: PredictionStore) -> PredictionStore:
 
 
 def _take(store: PredictionStore, keep: np.ndarray) -> PredictionStore:
-    arrays = ("pred", "gt", "mask", "state", "sample_episode", "sample_frame", "object_points", "sample_task",
-              "sample_domain")  # fmt: skip
+    arrays = (
+        "pred",
+        "gt",
+        "mask",
+        "state",
+        "sample_episode",
+        "sample_frame",
+        "object_points",
+        "sample_task",
+        "sample_domain",
+    )
     return replace(store, **{a: None if getattr(store, a) is None else getattr(store, a)[keep] for a in arrays})
 
 
@@ -51,10 +61,20 @@ def pooled(stores: list[PredictionStore]) -> PredictionStore:
     """The samples of several prediction stores of one evaluation store (one per seed) as one."""
     if len(stores) == 1:
         return stores[0]
-    arrays = ("pred", "gt", "mask", "state", "sample_episode", "sample_frame", "object_points", "sample_task",
-              "sample_domain")  # fmt: skip
-    joined = {a: None if getattr(stores[0], a) is None else np.concatenate([getattr(s, a) for s in stores])
-              for a in arrays}  # fmt: skip
+    arrays = (
+        "pred",
+        "gt",
+        "mask",
+        "state",
+        "sample_episode",
+        "sample_frame",
+        "object_points",
+        "sample_task",
+        "sample_domain",
+    )
+    joined = {
+        a: None if getattr(stores[0], a) is None else np.concatenate([getattr(s, a) for s in stores]) for a in arrays
+    }
     return replace(stores[0], url=" + ".join(s.url for s in stores), **joined)
 
 
@@ -67,7 +87,10 @@ def hold_still(store: PredictionStore) -> PredictionStore:
 def score(stores: list[PredictionStore], profile: Profile) -> dict:
     """A row's cells on one split: d_h-o (first chunks) and its initial distance, MPJPE and MWTE (all chunks),
     pooled over the seeds' stores, each with its interval and per-seed values."""
-    evaluate = lambda s: hand_metrics.evaluate(s, bootstrap=profile.bootstrap, seed=0)  # noqa: E731
+
+    def evaluate(store: PredictionStore) -> dict:
+        return hand_metrics.evaluate(store, bootstrap=profile.bootstrap, seed=0)
+
     execution, approach = evaluate(pooled(stores)), evaluate(pooled([first_chunks(s) for s in stores]))
     seeds = [(evaluate(s), evaluate(first_chunks(s))) for s in stores] if len(stores) > 1 else [(execution, approach)]
     cells = {}
@@ -93,15 +116,23 @@ def table1(log: Log, work: Path, profile: Profile) -> dict:
             paths = []
             for seed in profile.seeds:
                 ckpt = pretrained(log, work, profile, recipe, seed)
-                out = work / "predictions" / f"{recipe}-seed{seed}-{Path(store).name.replace('.jaas.zarr', '')}.pred.zarr"
+                out = (
+                    work / "predictions" / f"{recipe}-seed{seed}-{Path(store).name.replace('.jaas.zarr', '')}.pred.zarr"
+                )
                 paths.append(predict(log, ckpt, store, out, profile))
             predictions[row][split] = [open_predictions(str(p)) for p in paths]
     rows = {ordering.HOLD_STILL: {s: score([hold_still(p[0])], profile) for s, p in predictions["Ours"].items()}}
     rows |= {row: {s: score(p, profile) for s, p in by_split.items()} for row, by_split in predictions.items()}
-    intervals = {r: {s: {m: tuple(c[m]["ci95"]) for m in METRICS} for s, c in by_split.items()} for r, by_split in rows.items()}
+    intervals = {
+        r: {s: {m: tuple(c[m]["ci95"]) for m in METRICS} for s, c in by_split.items()} for r, by_split in rows.items()
+    }
     checked = ordering.check(intervals)
-    return {"rows": rows, "orderings": checked, "sentence": ordering.sentence(checked, list(splits)),
-            "splits": {name: str(store) for name, store in splits.items()}}  # fmt: skip
+    return {
+        "rows": rows,
+        "orderings": checked,
+        "sentence": ordering.sentence(checked, list(splits)),
+        "splits": {name: str(store) for name, store in splits.items()},
+    }
 
 
 def _cell(cell: dict) -> str:
