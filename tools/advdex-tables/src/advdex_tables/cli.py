@@ -11,9 +11,9 @@ from typing import Annotated
 
 import typer
 
-from advdex_common.cli import emit, note, run_cli
+from advdex_common.cli import EXIT_FAILED, emit, fail, note, run_cli
 from advdex_common.files import write_json, write_text
-from advdex_tables.commands import Log
+from advdex_tables.commands import CommandFailed, Log
 from advdex_tables.profiles import Profile, get_profile
 
 app = typer.Typer(
@@ -66,7 +66,11 @@ def run_target(
     results = results or Path("results") / profile.name
     results.mkdir(parents=True, exist_ok=True)
     started, log = time.time(), Log()
-    result = build(log, work, profile, results)
+    try:
+        result = build(log, work, profile, results)
+    except CommandFailed as err:  # its own error line is above; the stages it finished stay for the next run
+        fail(f"{target}: {err}; the finished stages are in {work}, and the next run starts after them")
+        raise typer.Exit(EXIT_FAILED) from None
     record = provenance.record(target, profile.name, [*profile.seeds], log.commands, started)
     text = render(result, profile)
     if profile.name == "smoke":

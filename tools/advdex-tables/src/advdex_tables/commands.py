@@ -19,6 +19,7 @@ from pathlib import Path
 
 import typer
 
+from advdex_common.cli import EXIT_INTERRUPTED
 from advdex_common.files import write_text
 
 APPS = {  # console script -> its typer app (the tools' pyproject.toml [project.scripts])
@@ -44,6 +45,8 @@ def run_command(command: list[str]) -> list[str]:
             code = typer.main.get_command(app).main(args=args, prog_name=tool, standalone_mode=False)
         except typer.Exit as exit_:
             code = exit_.exit_code
+    if code == EXIT_INTERRUPTED:  # the command saved what it finished; so does this target: exit 130 too
+        raise KeyboardInterrupt
     if code not in (0, None):
         raise CommandFailed(f"{shlex.join(command)} exited {code}")
     return [line for line in out.getvalue().splitlines() if line.strip()]
