@@ -6,23 +6,8 @@ from tests.conftest import invoke
 
 from advdex_common.jaas import JAAS_DIM
 from advdex_common.store import Episode, write_store
+from advdex_policy.config import TINY
 
-# a policy small enough for CPU tests: 16 px images, one layer each, narrow widths
-TINY = {
-    "image_size": 16,
-    "patch_size": 8,
-    "vit_dim": 32,
-    "vit_depth": 1,
-    "vit_heads": 2,
-    "fuse_depth": 1,
-    "dit_dim": 32,
-    "dit_depth": 1,
-    "dit_heads": 2,
-    "horizon": 4,
-    "disc_hidden": 32,
-    "train_timesteps": 20,
-    "sample_steps": 4,
-}
 TINY_SETS = [f"--set=policy.{k}={v}" for k, v in TINY.items()]
 FAST = ["--set=train.warmup=2", "--set=train.probe_windows=32", "--workers", "0"]
 COLOURS = {"human_glove": (200, 60, 60), "human_video": (60, 200, 60), "gripper": (60, 60, 200), "dexh13": (90, 90, 90)}

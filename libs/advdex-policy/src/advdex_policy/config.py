@@ -11,6 +11,23 @@ ACTION_HEADS = ("dit", "causal")
 OBJECTIVES = ("ddpm", "flow")
 PREDICTIONS = ("x0", "eps")
 ACTION_FRAMES = ("relative", "absolute")
+# the smallest policy that still trains: 16 px images, one layer each, narrow widths; the PolicyConfig overrides of
+# the CPU tests and of advdex-tables' smoke profile
+TINY = {
+    "image_size": 16,
+    "patch_size": 8,
+    "vit_dim": 32,
+    "vit_depth": 1,
+    "vit_heads": 2,
+    "fuse_depth": 1,
+    "dit_dim": 32,
+    "dit_depth": 1,
+    "dit_heads": 2,
+    "horizon": 4,
+    "disc_hidden": 32,
+    "train_timesteps": 20,
+    "sample_steps": 4,
+}
 
 
 @dataclass

@@ -3,9 +3,11 @@ stages under ``--work`` (skipped when their file exists) and its result files un
 
 from __future__ import annotations
 
+import importlib
 import os
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated
 
@@ -14,7 +16,7 @@ import typer
 from advdex_common.cli import EXIT_FAILED, emit, fail, note, run_cli
 from advdex_common.files import write_json, write_text
 from advdex_tables.commands import CommandFailed, Log
-from advdex_tables.profiles import Profile, get_profile
+from advdex_tables.profiles import get_profile
 
 app = typer.Typer(
     add_completion=False,
@@ -48,101 +50,97 @@ def _provenance_markdown(provenance: dict) -> str:
     )
 
 
-def run_target(
-    target: str,
-    profile_name: str,
-    work: Path | None,
-    results: Path | None,
-    quiet: bool,
-    build: Callable[[Log, Path, Profile, Path], dict],
-    render: Callable[[dict, Profile], str],
-) -> None:
-    """Run ``build`` (the stages and the scoring), then write ``<target>.json`` and ``<target>.md`` with the
+@dataclass(frozen=True)
+class Target:
+    title: str  # the result file's heading
+    help: str
+    build: str  # "module:function" (log, work, profile[, results]) -> result dict, the stages and the scoring
+    render: str  # "module:function" (result, profile) -> Markdown
+    draws: bool = False  # build takes the results folder, for its figures
+
+
+TARGETS = {
+    "table1": Target(
+        "Table 1: hand-action prediction on unseen data (mm)",
+        "Table 1: hand-action prediction (d_h-o, MPJPE, MWTE in mm) on OmniShare-Unseen and HOI4D, open loop.",
+        "advdex_tables.table1:table1",
+        "advdex_tables.table1:markdown",
+    ),
+    "tsne": Target(
+        "Figure 4: t-SNE of z_t, without and with the GRL",
+        "Figure 4: t-SNE panels of z_t in pretraining and post-training, without and with the GRL.",
+        "advdex_tables.figure4:figure4",
+        "advdex_tables.figure4:markdown",
+        draws=True,
+    ),
+    "table2": Target(
+        "Table 2: success rates on the seen tasks, unseen objects and environment (%)",
+        "Table 2: closed-loop success on the five seen tasks, unseen objects and the unseen environment.",
+        "advdex_tables.closed_loop:table2",
+        "advdex_tables.closed_loop:table2_markdown",
+    ),
+    "table3": Target(
+        "Table 3: success rates on the human-only tasks via co-training (%)",
+        "Table 3: closed-loop success on the four human-only tasks after co-training.",
+        "advdex_tables.closed_loop:table3",
+        "advdex_tables.closed_loop:table3_markdown",
+    ),
+    "fewshot": Target(
+        "Few-shot fine-tuning: grasp_single success at 0, 5 and 20 demonstrations (%)",
+        "The few-shot figure: grasp_single success at 0, 5 and 20 DexH13 demonstrations.",
+        "advdex_tables.closed_loop:fewshot",
+        "advdex_tables.closed_loop:fewshot_markdown",
+        draws=True,
+    ),
+}
+
+
+def _function(path: str) -> Callable:
+    module, name = path.split(":")
+    return getattr(importlib.import_module(module), name)
+
+
+def run_target(name: str, profile_name: str, work: Path | None, results: Path | None, quiet: bool) -> None:
+    """Run the target's stages and scoring, then write ``<target>.json`` and ``<target>.md`` with the
     provenance; stdout gets their paths, and the figures'."""
     from advdex_tables import provenance
 
-    profile = get_profile(profile_name)
+    target, profile = TARGETS[name], get_profile(profile_name)
     work = work or Path("out/tables") / profile.name
     results = results or Path("results") / profile.name
-    results.mkdir(parents=True, exist_ok=True)
     started, log = time.time(), Log()
     try:
-        result = build(log, work, profile, results)
+        build = _function(target.build)
+        result = build(log, work, profile, results) if target.draws else build(log, work, profile)
     except CommandFailed as err:  # its own error line is above; the stages it finished stay for the next run
-        fail(f"{target}: {err}; the finished stages are in {work}, and the next run starts after them")
+        fail(f"{name}: {err}; the finished stages are in {work}, and the next run starts after them")
         raise typer.Exit(EXIT_FAILED) from None
-    record = provenance.record(target, profile.name, [*profile.seeds], log.commands, started)
-    text = render(result, profile)
+    record = provenance.record(name, profile.name, [*profile.seeds], log.commands, started)
+    text = _function(target.render)(result, profile)
     if profile.name == "smoke":
         text = SMOKE_NOTE + "\n\n" + text
-    paths = [write_json(results / f"{target}.json", {**result, "provenance": record})]
-    paths.append(write_text(results / f"{target}.md", f"# {TITLES[target]}\n\n{text}{_provenance_markdown(record)}"))
+    results.mkdir(parents=True, exist_ok=True)
+    paths = [write_json(results / f"{name}.json", {**result, "provenance": record})]
+    paths.append(write_text(results / f"{name}.md", f"# {target.title}\n\n{text}{_provenance_markdown(record)}"))
     note(text, quiet=quiet)
     for path in paths + [Path(p) for p in result.get("figures", [])]:
         emit(str(path))
 
 
-TITLES = {
-    "table1": "Table 1: hand-action prediction on unseen data (mm)",
-    "tsne": "Figure 4: t-SNE of z_t, without and with the GRL",
-    "table2": "Table 2: success rates on the seen tasks, unseen objects and environment (%)",
-    "table3": "Table 3: success rates on the human-only tasks via co-training (%)",
-    "fewshot": "Few-shot fine-tuning: grasp_single success at 0, 5 and 20 demonstrations (%)",
-}
+def _register(name: str) -> None:
+    def command(
+        profile: ProfileOption = "small",
+        work: WorkOption = None,
+        results: ResultsOption = None,
+        quiet: QuietOption = False,
+    ) -> None:
+        run_target(name, profile, work, results, quiet)
+
+    app.command(name, help=TARGETS[name].help)(command)
 
 
-def _without_results(build):
-    return lambda log, work, profile, results: build(log, work, profile)
-
-
-@app.command()
-def table1(
-    profile: ProfileOption = "small", work: WorkOption = None, results: ResultsOption = None, quiet: QuietOption = False
-) -> None:
-    """Table 1: hand-action prediction (d_h-o, MPJPE, MWTE in mm) on OmniShare-Unseen and HOI4D, open loop."""
-    from advdex_tables.table1 import markdown, table1
-
-    run_target("table1", profile, work, results, quiet, _without_results(table1), markdown)
-
-
-@app.command()
-def tsne(
-    profile: ProfileOption = "small", work: WorkOption = None, results: ResultsOption = None, quiet: QuietOption = False
-) -> None:
-    """Figure 4: t-SNE panels of z_t in pretraining and post-training, without and with the GRL."""
-    from advdex_tables.figure4 import figure4, markdown
-
-    run_target("tsne", profile, work, results, quiet, figure4, markdown)
-
-
-@app.command()
-def table2(
-    profile: ProfileOption = "small", work: WorkOption = None, results: ResultsOption = None, quiet: QuietOption = False
-) -> None:
-    """Table 2: closed-loop success on the five seen tasks, unseen objects and the unseen environment."""
-    from advdex_tables.closed_loop import table2, table2_markdown
-
-    run_target("table2", profile, work, results, quiet, _without_results(table2), table2_markdown)
-
-
-@app.command()
-def table3(
-    profile: ProfileOption = "small", work: WorkOption = None, results: ResultsOption = None, quiet: QuietOption = False
-) -> None:
-    """Table 3: closed-loop success on the four human-only tasks after co-training."""
-    from advdex_tables.closed_loop import table3, table3_markdown
-
-    run_target("table3", profile, work, results, quiet, _without_results(table3), table3_markdown)
-
-
-@app.command()
-def fewshot(
-    profile: ProfileOption = "small", work: WorkOption = None, results: ResultsOption = None, quiet: QuietOption = False
-) -> None:
-    """The few-shot figure: grasp_single success at 0, 5 and 20 DexH13 demonstrations."""
-    from advdex_tables.closed_loop import fewshot, fewshot_markdown
-
-    run_target("fewshot", profile, work, results, quiet, fewshot, fewshot_markdown)
+for _name in TARGETS:
+    _register(_name)
 
 
 def main() -> None:

@@ -6,23 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from advdex_common.errors import InputError
-
-# the tests' tiny policy (tests/advdex_train/conftest.py): 16 px images, one layer each, narrow widths
-TINY_POLICY = {
-    "image_size": 16,
-    "patch_size": 8,
-    "vit_dim": 32,
-    "vit_depth": 1,
-    "vit_heads": 2,
-    "fuse_depth": 1,
-    "dit_dim": 32,
-    "dit_depth": 1,
-    "dit_heads": 2,
-    "horizon": 4,
-    "disc_hidden": 32,
-    "train_timesteps": 20,
-    "sample_steps": 4,
-}
+from advdex_policy.config import TINY
 
 
 @dataclass(frozen=True)
@@ -63,7 +47,7 @@ PROFILES = {
         batch=8,
         seeds=(0,),
         every=10,
-        policy=TINY_POLICY,
+        policy=TINY,
         train={"warmup": 2, "probe_windows": 32},
         bootstrap=100,
         features=32,

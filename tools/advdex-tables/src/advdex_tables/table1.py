@@ -24,6 +24,18 @@ from advdex_tables.training import predict, train
 ROWS = {"VITRA": "vitra-style", "w/o OmniShare": "no-omnishare", "w/o Adv": "no-adv", "Ours": "ours"}
 METRICS = {"d_h-o": "d_ho_mm", "MPJPE": "mpjpe_mm", "MWTE": "mwte_mm"}
 INITIAL = "d_h-o init"
+# the per-sample arrays of a prediction store (docs/advdex-eval.md, "predict")
+SAMPLE_ARRAYS = (
+    "pred",
+    "gt",
+    "mask",
+    "state",
+    "sample_episode",
+    "sample_frame",
+    "object_points",
+    "sample_task",
+    "sample_domain",
+)
 
 
 def pretrained(log: Log, work: Path, profile: Profile, recipe: str, seed: int) -> Path:
@@ -43,37 +55,16 @@ def first_chunks(store: PredictionStore) -> PredictionStore:
 
 
 def _take(store: PredictionStore, keep: np.ndarray) -> PredictionStore:
-    arrays = (
-        "pred",
-        "gt",
-        "mask",
-        "state",
-        "sample_episode",
-        "sample_frame",
-        "object_points",
-        "sample_task",
-        "sample_domain",
-    )
-    return replace(store, **{a: None if getattr(store, a) is None else getattr(store, a)[keep] for a in arrays})
+    return replace(store, **{a: None if getattr(store, a) is None else getattr(store, a)[keep] for a in SAMPLE_ARRAYS})
 
 
 def pooled(stores: list[PredictionStore]) -> PredictionStore:
     """The samples of several prediction stores of one evaluation store (one per seed) as one."""
     if len(stores) == 1:
         return stores[0]
-    arrays = (
-        "pred",
-        "gt",
-        "mask",
-        "state",
-        "sample_episode",
-        "sample_frame",
-        "object_points",
-        "sample_task",
-        "sample_domain",
-    )
     joined = {
-        a: None if getattr(stores[0], a) is None else np.concatenate([getattr(s, a) for s in stores]) for a in arrays
+        a: None if getattr(stores[0], a) is None else np.concatenate([getattr(s, a) for s in stores])
+        for a in SAMPLE_ARRAYS
     }
     return replace(stores[0], url=" + ".join(s.url for s in stores), **joined)
 
