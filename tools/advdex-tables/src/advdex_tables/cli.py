@@ -16,7 +16,7 @@ import typer
 from advdex_common.cli import EXIT_FAILED, emit, fail, note, run_cli
 from advdex_common.files import write_json, write_text
 from advdex_tables.commands import CommandFailed, Log
-from advdex_tables.profiles import get_profile
+from advdex_tables.profiles import get_profile, with_seeds
 
 app = typer.Typer(
     add_completion=False,
@@ -34,6 +34,9 @@ ProfileOption = Annotated[str, typer.Option(help="smoke (any numbers, minutes), 
 WorkOption = Annotated[Path | None, typer.Option(help="stages' files: stores, checkpoints [out/tables/PROFILE]")]
 ResultsOption = Annotated[Path | None, typer.Option(help="result files [results/PROFILE]")]
 QuietOption = Annotated[bool, typer.Option(help="no table on stderr")]
+SeedsOption = Annotated[
+    str | None, typer.Option(help="training seeds of Table 1, comma-separated, instead of the profile's (e.g. 0)")
+]
 SMOKE_NOTE = (
     "**Smoke profile**: a few demonstrations and a few training steps of a tiny policy. These numbers test the "
     "pipeline; they mean nothing about the method."
@@ -100,12 +103,14 @@ def _function(path: str) -> Callable:
     return getattr(importlib.import_module(module), name)
 
 
-def run_target(name: str, profile_name: str, work: Path | None, results: Path | None, quiet: bool) -> None:
+def run_target(
+    name: str, profile_name: str, work: Path | None, results: Path | None, quiet: bool, seeds: str | None = None
+) -> None:
     """Run the target's stages and scoring, then write ``<target>.json`` and ``<target>.md`` with the
     provenance; stdout gets their paths, and the figures'."""
     from advdex_tables import provenance
 
-    target, profile = TARGETS[name], get_profile(profile_name)
+    target, profile = TARGETS[name], with_seeds(get_profile(profile_name), seeds)
     work = work or Path("out/tables") / profile.name
     results = results or Path("results") / profile.name
     started, log = time.time(), Log()
@@ -133,8 +138,9 @@ def _register(name: str) -> None:
         work: WorkOption = None,
         results: ResultsOption = None,
         quiet: QuietOption = False,
+        seeds: SeedsOption = None,
     ) -> None:
-        run_target(name, profile, work, results, quiet)
+        run_target(name, profile, work, results, quiet, seeds)
 
     app.command(name, help=TARGETS[name].help)(command)
 

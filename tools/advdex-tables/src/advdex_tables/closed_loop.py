@@ -22,7 +22,7 @@ from advdex_common.errors import InputError
 from advdex_common.store import open_store
 from advdex_eval.tasks import HUMAN_ONLY_TASKS, SEEN_TASKS
 from advdex_tables import paper
-from advdex_tables.commands import Log
+from advdex_tables.commands import Log, options
 from advdex_tables.data import Source, build_store
 from advdex_tables.profiles import Profile
 from advdex_tables.table1 import pretrained
@@ -78,30 +78,9 @@ def _complete(summary: Path) -> bool:
 def run_trials(log: Log, work: Path, ckpt: Path, name: str, tasks: str, variant: str, profile: Profile) -> dict:
     """``advdex-eval trials`` of the checkpoint (the first ``profile.trials`` of each task's 20); its summary."""
     out = work / "trials" / name
-    command = [
-        "advdex-eval",
-        "trials",
-        "--policy",
-        str(ckpt),
-        "--tasks",
-        tasks,
-        "--variant",
-        variant,
-        "--trials",
-        str(profile.trials),
-        "--seed",
-        "0",
-        "--workers",
-        "0",
-        "--image-size",
-        str(profile.image_size),
-        "--out",
-        str(out),
-        "--overwrite",
-        "--quiet",
-    ]
-    if profile.time_limit is not None:
-        command += ["--time-limit", str(profile.time_limit)]
+    fields = dict(policy=ckpt, tasks=tasks, variant=variant, trials=profile.trials, seed=0, workers=0)
+    fields |= dict(image_size=profile.image_size, time_limit=profile.time_limit, out=out)
+    command = ["advdex-eval", "trials", *options(**fields), "--overwrite", "--quiet"]
     log.stage(out / "summary.json", command, done=_complete)
     return json.loads((out / "summary.json").read_text())
 

@@ -30,6 +30,13 @@ APPS = {  # console script -> its typer app (the tools' pyproject.toml [project.
 }
 
 
+def options(**values) -> list[str]:
+    """``--name value`` pairs of a command line in order (``image_size`` -> ``--image-size``; None leaves one
+    out)."""
+    pairs = [(f"--{name.replace('_', '-')}", str(value)) for name, value in values.items() if value is not None]
+    return [arg for pair in pairs for arg in pair]
+
+
 class CommandFailed(RuntimeError):
     """A command ended with a non-zero exit code (its own error line is already on stderr)."""
 
@@ -74,9 +81,9 @@ class Log:
         self.commands.append({"command": shlex.join(command), "skipped": skip, "wall_s": wall})
         return lines
 
-    def output(self, target: Path, command: list[str]) -> Path:
+    def output(self, target: Path, command: list[str], done: Callable[[Path], bool] = Path.exists) -> Path:
         """A stage whose result is the command's stdout (a ``--json`` summary), written to ``target``."""
-        done = Path(target).exists()
+        done = done(Path(target))
         lines = self.run(command, skip=done)
         if not done:
             write_text(Path(target), "\n".join(lines) + "\n")

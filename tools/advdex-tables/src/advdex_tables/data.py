@@ -10,7 +10,7 @@ from pathlib import Path
 from advdex_common.store import open_store
 from advdex_common.store.origin import SimOrigin
 from advdex_eval.tasks.objects import GRASP_SETS
-from advdex_tables.commands import Log
+from advdex_tables.commands import Log, options
 from advdex_tables.profiles import Profile
 
 FROM = {"mano": "mano", "dexh13": "dexh13", "gripper": "gripper"}  # --embodiment -> jaas-map --from
@@ -43,32 +43,9 @@ SPLITS = {
 
 
 def demos_command(source: Source, n: int, image_size: int, out: Path) -> list[str]:
-    return [
-        "advdex-eval",
-        "demos",
-        "--embodiment",
-        source.embodiment,
-        "--task",
-        source.task,
-        "-n",
-        str(n),
-        "--labels",
-        source.labels,
-        "--objects",
-        source.objects,
-        "--env",
-        source.env,
-        "--seed",
-        str(source.seed),
-        "--image-size",
-        str(image_size),
-        "--workers",
-        "0",
-        "--out",
-        str(out),
-        "--overwrite",
-        "--quiet",
-    ]
+    fields = dict(embodiment=source.embodiment, task=source.task, labels=source.labels, objects=source.objects)
+    fields |= dict(env=source.env, seed=source.seed, image_size=image_size, workers=0, out=out)
+    return ["advdex-eval", "demos", "-n", str(n), *options(**fields), "--overwrite", "--quiet"]
 
 
 def build_store(log: Log, work: Path, source: Source, n: int, image_size: int) -> Path:

@@ -11,7 +11,7 @@ import json
 from pathlib import Path
 
 from advdex_common.files import write_atomic
-from advdex_tables.commands import Log
+from advdex_tables.commands import Log, options
 from advdex_tables.data import Source, build_store, mixture_stores
 from advdex_tables.profiles import Profile
 from advdex_tables.table1 import pretrained
@@ -52,30 +52,12 @@ def figure4(log: Log, work: Path, profile: Profile, results: Path) -> dict:
             ckpt = train(log, post, recipe, [(robot, 1), (glove, 1)], profile, steps=profile.posttrain_steps, init=ckpt)
             stores = [robot, glove]
         features = work / "features" / f"figure4-{panel}.npz"
-        log.stage(
-            features,
-            [
-                "advdex-train",
-                "features",
-                "--ckpt",
-                str(ckpt),
-                *map(str, stores),
-                "--out",
-                str(features),
-                "--per-store",
-                str(profile.features),
-                "--seed",
-                "0",
-                "--overwrite",
-            ],
-        )
+        fields = options(ckpt=ckpt, out=features, per_store=profile.features, seed=0)
+        log.stage(features, ["advdex-train", "features", *map(str, stores), *fields, "--overwrite"])
         plot = results / f"figure4-{panel}.png"
         numbers = work / "features" / f"figure4-{panel}.tsne.json"
         command = ["advdex-train", "tsne", str(features), "--out", str(plot), "--seed", "0", "--json", "--overwrite"]
-        log.output(numbers, command)
-        if not plot.exists():  # the results folder was cleaned: draw it again
-            numbers.unlink()
-            log.output(numbers, command)
+        log.output(numbers, command, done=lambda numbers, plot=plot: numbers.exists() and plot.exists())
         summary = json.loads(numbers.read_text())
         panels[panel] = {
             "stage": stage,

@@ -3,7 +3,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from advdex_common.errors import InputError
 from advdex_policy.config import TINY
@@ -89,3 +89,16 @@ def get_profile(name: str) -> Profile:
     if name not in PROFILES:
         raise InputError(f"unknown profile {name!r}; expected one of {', '.join(PROFILES)}")
     return PROFILES[name]
+
+
+def with_seeds(profile: Profile, seeds: str | None) -> Profile:
+    """The profile with other training seeds (``--seeds 0,1``); the result files record the seeds used."""
+    if seeds is None:
+        return profile
+    try:
+        chosen = tuple(int(s) for s in seeds.split(","))
+    except ValueError:
+        raise InputError(f"--seeds must be whole numbers separated by commas, got {seeds!r}") from None
+    if len(set(chosen)) != len(chosen) or min(chosen) < 0:
+        raise InputError(f"--seeds must be distinct and non-negative, got {seeds!r}")
+    return replace(profile, seeds=chosen)

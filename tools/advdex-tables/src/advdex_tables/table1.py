@@ -101,17 +101,21 @@ def table1(log: Log, work: Path, profile: Profile) -> dict:
     """Run (or find done) every stage and score the table: {rows, orderings, sentence}."""
     splits = split_stores(log, work, profile)
     check_no_leakage([store for store, _ in mixture_stores(log, work, profile)], splits)
-    predictions: dict[str, dict[str, list[PredictionStore]]] = {row: {} for row in ROWS}
-    for row, recipe in ROWS.items():
-        for split, store in splits.items():
-            paths = []
-            for seed in profile.seeds:
-                ckpt = pretrained(log, work, profile, recipe, seed)
+    paths: dict[str, dict[str, list[Path]]] = {row: {split: [] for split in splits} for row in ROWS}
+    for seed in profile.seeds:  # seed by seed: a run cut short has whole rows of its first seeds
+        for row, recipe in ROWS.items():
+            ckpt = pretrained(log, work, profile, recipe, seed)
+            for split, store in splits.items():
                 out = (
-                    work / "predictions" / f"{recipe}-seed{seed}-{Path(store).name.replace('.jaas.zarr', '')}.pred.zarr"
+                    work
+                    / "predictions"
+                    / f"{recipe}-seed{seed}-{Path(store).name.removesuffix('.jaas.zarr')}.pred.zarr"
                 )
-                paths.append(predict(log, ckpt, store, out, profile))
-            predictions[row][split] = [open_predictions(str(p)) for p in paths]
+                paths[row][split].append(predict(log, ckpt, store, out, profile))
+    predictions = {
+        row: {s: [open_predictions(str(p)) for p in ps] for s, ps in by_split.items()}
+        for row, by_split in paths.items()
+    }
     rows = {ordering.HOLD_STILL: {s: score([hold_still(p[0])], profile) for s, p in predictions["Ours"].items()}}
     rows |= {row: {s: score(p, profile) for s, p in by_split.items()} for row, by_split in predictions.items()}
     intervals = {

@@ -7,7 +7,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from advdex_tables.commands import Log
+from advdex_tables.commands import Log, options
 from advdex_tables.profiles import Profile
 
 
@@ -37,22 +37,22 @@ def train(
     """``advdex-train train`` of ``recipe`` on ``stores`` (store, weight) for ``steps`` steps into ``ckpt``;
     ``init``: post-training from that checkpoint (``--stage posttrain``)."""
     save = max(1, steps // 4)  # a killed run loses at most a quarter
-    command = ["advdex-train", "train", *mix_args(stores), "--recipe", recipe, "--steps", str(steps)]
-    command += ["--batch", str(profile.batch), "--seed", str(seed), "--workers", "0", "--save-every", str(save)]
-    command += ["--eval-every", str(steps), "--log-every", str(max(1, steps // 20)), *profile.sets()]
+    fields = dict(recipe=recipe, steps=steps, batch=profile.batch, seed=seed, workers=0, save_every=save)
+    fields |= dict(eval_every=steps, log_every=max(1, steps // 20))
     if init is not None:
-        command += ["--stage", "posttrain", "--init", str(init)]
-    command += ["--out", str(ckpt), "--overwrite", "--quiet"]
+        fields |= dict(stage="posttrain", init=init)
+    command = ["advdex-train", "train", *mix_args(stores), *options(**fields), *profile.sets()]
+    command += [*options(out=ckpt), "--overwrite", "--quiet"]
     step = saved_step(ckpt)
     if step is None or step >= steps:
         log.run(command, skip=step is not None)
     else:
-        log.run(["advdex-train", "train", "--resume", str(ckpt), "--steps", str(steps), "--workers", "0", "--quiet"])
+        log.run(["advdex-train", "train", *options(resume=ckpt, steps=steps, workers=0), "--quiet"])
     return ckpt
 
 
 def predict(log: Log, ckpt: Path, store: Path, out: Path, profile: Profile) -> Path:
     """``advdex-eval predict``: the checkpoint's chunks at every ``profile.every``-th frame of the store (frame 0,
     each episode's first chunk, always among them)."""
-    command = ["advdex-eval", "predict", "--ckpt", str(ckpt), str(store), "--every", str(profile.every)]
-    return log.stage(out, [*command, "--seed", "0", "--out", str(out), "--overwrite", "--quiet"])
+    command = ["advdex-eval", "predict", str(store), *options(ckpt=ckpt, every=profile.every, seed=0, out=out)]
+    return log.stage(out, [*command, "--overwrite", "--quiet"])
