@@ -24,7 +24,7 @@ def without(record: dict, keys) -> dict:
     return {k: v for k, v in record.items() if k not in keys}
 
 
-def test_trials_video_markdown_then_shards_merged_equal_the_whole_run(tmp_path):
+def test_trials_video_markdown_then_shards_merged_and_in_process_equal_the_whole_run(tmp_path):
     command = f"advdex-eval trials {QUICK} --video 1 --video-size 64 --markdown r.md --out r"
     result = shell(command, tmp_path, check=True)
     assert result.stdout == "r/summary.json\n"
@@ -62,6 +62,12 @@ def test_trials_video_markdown_then_shards_merged_equal_the_whole_run(tmp_path):
     drop = ("shard", "merged_from", "wall_s")
     assert without(merged, drop) == without(summary, drop)
     assert [without(r, TIMING) for r in lines(tmp_path / "m" / "trials.jsonl")] == [without(r, TIMING) for r in records]
+
+    # --workers 0: the same trials in this process, no worker started
+    assert invoke(main, "trials", *QUICK.split(), "--workers", "0", "--out", tmp_path / "w0", "--quiet").code == 0
+    assert [without(r, TIMING) for r in lines(tmp_path / "w0" / "trials.jsonl")] == [
+        without(r, TIMING) for r in records
+    ]
 
 
 def test_bad_names_and_values_are_one_line_listing_the_valid_ones(tmp_path):

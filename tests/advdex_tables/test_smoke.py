@@ -17,7 +17,10 @@ from tests.conftest import invoke, shell
 from advdex_common.kinematics import jaas_keypoints
 from advdex_common.predictions import open_predictions
 from advdex_tables.cli import main
+from advdex_tables.commands import Log
 from advdex_tables.data import check_no_leakage
+from advdex_tables.profiles import get_profile
+from advdex_tables.training import saved_step, train
 
 TARGETS = ("table1", "tsne", "table2", "table3", "fewshot")
 
@@ -122,6 +125,28 @@ def test_the_installed_command_waits_too(tmp_path):
     assert run.returncode == 2 and run.stderr.startswith("error: table3 at PROFILE=small waits") and run.stdout == ""
 
 
-def test_an_unknown_profile_is_one_line(tmp_path):
-    result = invoke(main, "table1", "--profile", "huge", "--work", tmp_path / "w")
-    assert result.one_line_error and "unknown profile 'huge'" in result.stderr
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--profile", "huge"], "unknown profile 'huge'; expected one of smoke, small, paper"),
+        (["--profile", "smoke", "--seeds", "0,x"], "--seeds must be whole numbers"),
+        (["--profile", "smoke", "--seeds", "1,1"], "--seeds must be distinct"),
+    ],
+)
+def test_bad_options_are_one_line(tmp_path, args, message):
+    result = invoke(main, "table1", *args, "--work", tmp_path / "w")
+    assert result.one_line_error and message in result.stderr and not (tmp_path / "w").exists()
+
+
+def test_a_training_cut_short_goes_on_with_resume(smoke, tmp_path):
+    """A checkpoint short of its steps (a run killed after a save) is resumed, one at its steps is done."""
+    log, stores, ckpt = Log(), [(smoke / "work" / "stores" / "glove-2.jaas.zarr", 1)], tmp_path / "run"
+    train(log, ckpt, "ours", stores, get_profile("smoke"), steps=2)
+    train(log, ckpt, "ours", stores, get_profile("smoke"), steps=4)
+    train(log, ckpt, "ours", stores, get_profile("smoke"), steps=4)
+    assert saved_step(ckpt) == 4
+    assert [("--resume" in c["command"], c["skipped"]) for c in log.commands] == [
+        (False, False),
+        (True, False),
+        (False, True),
+    ]
