@@ -13,8 +13,6 @@ from advdex_eval.tasks.objects import GRASP_SETS
 from advdex_tables.commands import Log, options
 from advdex_tables.profiles import Profile
 
-FROM = {"mano": "mano", "dexh13": "dexh13", "gripper": "gripper"}  # --embodiment -> jaas-map --from
-
 
 @dataclass(frozen=True)
 class Source:
@@ -53,7 +51,7 @@ def build_store(log: Log, work: Path, source: Source, n: int, image_size: int) -
     folder = work / "demos" / f"{source.name}-{n}"
     log.stage(folder / "demos.json", demos_command(source, n, image_size, folder), done=_complete)
     store = work / "stores" / f"{source.name}-{n}.jaas.zarr"
-    command = ["jaas-map", "convert", "--from", FROM[source.embodiment], str(folder), "--out", str(store)]
+    command = ["jaas-map", "convert", "--from", source.embodiment, str(folder), "--out", str(store)]  # same names
     return log.stage(store, [*command, "--overwrite", "--quiet"])
 
 
