@@ -24,22 +24,13 @@ PANELS = {  # panel -> (stage, recipe)
     "d": ("post-training", "ours"),
 }
 ROBOT = Source("dexh13-grasp_single", "dexh13", "grasp_single", seed=5)
-
-
-def panel_numbers(summary: dict) -> dict:
-    keys = (
-        "silhouette",
-        "probe_balanced_accuracy",
-        "probe_chance",
-        "probe_ci_low",
-        "probe_ci_high",
-        "probe_n_heldout_episodes",
-        "points",
-    )
-    return {k: summary[k] for k in keys}
+# what each panel reports from `advdex-train tsne --json`
+NUMBERS = ("silhouette", "probe_balanced_accuracy", "probe_chance", "probe_ci_low", "probe_ci_high")
+NUMBERS += ("probe_n_heldout_episodes", "points")
 
 
 def figure4(log: Log, work: Path, profile: Profile, results: Path) -> dict:
+    """Run (or find done) the stages of the four panels, draw them into ``results``: {panels, figures}."""
     mixture = mixture_stores(log, work, profile)
     glove = mixture[0][0]
     robot = build_store(log, work, ROBOT, profile.robot_demos, profile.image_size)
@@ -66,7 +57,7 @@ def figure4(log: Log, work: Path, profile: Profile, results: Path) -> dict:
             "checkpoint": str(ckpt),
             "stores": [str(s) for s in stores],
             "plot": str(plot),
-            **panel_numbers(summary),
+            **{key: summary[key] for key in NUMBERS},
         }
     figure = results / "figure4.png"
     compose(panels, figure)
