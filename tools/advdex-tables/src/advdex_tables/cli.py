@@ -44,12 +44,14 @@ SMOKE_NOTE = (
 
 
 def _provenance_markdown(provenance: dict) -> str:
-    m = provenance["machine"]
+    m, commands = provenance["machine"], provenance["commands"]
+    ran = sum(not c["skipped"] for c in commands)
     return (
         f"\nProfile `{provenance['profile']}`, commit `{provenance['commit']}`, seeds {provenance['seeds']}, "
         f"{m['host']} ({m['processor']}, {m['usable_cpus']} of {m['cpus']} CPUs, load {m['load_average']}, "
         f"CUDA {m['cuda'] or 'none'}), started {provenance['started']}, {provenance['wall_s']} s; "
-        f"its {len(provenance['commands'])} commands are in the JSON file beside this one.\n"
+        f"its {len(commands)} commands ({ran} run now, {len(commands) - ran} found done by an earlier run) are in the "
+        "JSON file beside this one.\n"
     )
 
 
