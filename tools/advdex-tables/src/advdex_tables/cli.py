@@ -62,6 +62,7 @@ class Target:
     build: str  # "module:function" (log, work, profile[, results]) -> result dict, the stages and the scoring
     render: str  # "module:function" (result, profile) -> Markdown
     draws: bool = False  # build takes the results folder, for its figures
+    all_seeds: bool = False  # trains every seed of the profile (Table 1); the others use the seed-0 checkpoints
 
 
 TARGETS = {
@@ -70,6 +71,7 @@ TARGETS = {
         "Table 1: hand-action prediction (d_h-o, MPJPE, MWTE in mm) on OmniShare-Unseen and HOI4D, open loop.",
         "advdex_tables.table1:table1",
         "advdex_tables.table1:markdown",
+        all_seeds=True,
     ),
     "tsne": Target(
         "Figure 4: t-SNE of z_t, without and with the GRL",
@@ -122,7 +124,8 @@ def run_target(
     except CommandFailed as err:  # its own error line is above; the stages it finished stay for the next run
         fail(f"{name}: {err}; the finished stages are in {work}, and the next run starts after them")
         raise typer.Exit(EXIT_FAILED) from None
-    record = provenance.record(name, profile.name, [*profile.seeds], log.commands, started)
+    seeds = [*profile.seeds] if target.all_seeds else [0]
+    record = provenance.record(name, profile.name, seeds, log.commands, started)
     text = _function(target.render)(result, profile)
     if profile.name == "smoke":
         text = SMOKE_NOTE + "\n\n" + text
