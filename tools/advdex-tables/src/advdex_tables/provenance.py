@@ -15,10 +15,11 @@ def _git(*args: str) -> str:
 
 
 def commit() -> str:
-    """The working tree's commit, with ``-dirty`` when tracked files have uncommitted changes (``unknown``
-    outside git)."""
+    """The working tree's commit, with ``-dirty`` when tracked files other than committed results (``results/``,
+    which the targets rewrite) have uncommitted changes; ``unknown`` outside git."""
     try:
-        head, dirty = _git("rev-parse", "HEAD"), bool(_git("status", "--porcelain", "--untracked-files=no"))
+        changed = _git("status", "--porcelain", "--untracked-files=no", "--", ":/", ":(exclude,top)results")
+        head, dirty = _git("rev-parse", "HEAD"), bool(changed)
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
     return head + ("-dirty" if dirty else "")
