@@ -81,6 +81,11 @@ class Embodiment(ABC):
     def native_dim(self) -> int:
         return len(self.native_names)
 
+    @property
+    def report_names(self) -> tuple[str, ...]:
+        """The entries of ``from_jaas``'s report: the joints it clips, unless the embodiment reports otherwise."""
+        return self.joint_names
+
     @abstractmethod
     def hand_mask(self, side: str) -> np.ndarray:
         """(54,) bool: the slots this embodiment fills for one hand."""
@@ -122,7 +127,7 @@ class Embodiment(ABC):
             mask = np.broadcast_to(np.asarray(mask, bool), vector.shape)
             vector = np.where(mask, vector, 0.0)
         native = np.zeros((*vector.shape[:-1], 2 * self.native_dim))
-        report = ClipReport.none(self.joint_names)
+        report = ClipReport.none(self.report_names)
         for k, side in enumerate(jaas.HANDS):
             if mask is not None and not mask[..., jaas.hand_slice(side)].any():
                 continue

@@ -1,0 +1,56 @@
+"""How each embodiment's native vectors map into JAAS and out of it: the direct slot map of its mapping file
+(``slots``), or, for a robot hand with a kinematic description, through fingertips (``fingertips``: the canonical
+hand's pose that puts its fingertips where the robot's are, both ways; dex-retargeting's optimiser). The default
+per embodiment and the figures behind it: docs/embodiments.md, "Fingertip mapping"."""
+
+from __future__ import annotations
+
+import functools
+
+from advdex_common.description import load_hand_description
+from advdex_common.embodiments import Embodiment, MappedHand, get_embodiment
+from advdex_common.errors import InputError
+
+MAPPINGS = ("fingertips", "slots")
+DEFAULT_MAPPING = {"dexh13": "fingertips"}  # every other embodiment: slots (MANO's are the canonical hand's own)
+# (canonical keypoint, robot link) pairs matched by the fingertip mapping, per robot hand
+PAIRS = {
+    "dexh13": (
+        ("thumb_tip", "thumb_tip"),
+        ("index_tip", "index_tip"),
+        ("middle_tip", "middle_tip"),
+        ("ring_tip", "ring_tip"),
+    ),
+}
+
+
+def mapping_for(embodiment: str, mapping: str | None = None) -> str:
+    """The mapping an embodiment uses: ``mapping`` when given and possible, else its default; InputError
+    otherwise."""
+    if mapping is None:
+        return DEFAULT_MAPPING.get(embodiment, "slots")
+    if mapping not in MAPPINGS:
+        raise InputError(f"unknown mapping {mapping!r}; expected one of {', '.join(MAPPINGS)}")
+    if mapping == "fingertips" and embodiment not in PAIRS:
+        raise InputError(
+            f"the fingertip mapping needs a robot hand with a kinematic description ({', '.join(PAIRS)}); "
+            f"{embodiment} maps by its slots"
+        )
+    return mapping
+
+
+def mapped_embodiment(embodiment: str, mapping: str | None = None) -> Embodiment:
+    """``embodiment`` (a name of ``get_embodiment``) mapped by ``mapping`` [its default]; the same object for the
+    same arguments (building the solvers loads the hand's URDF)."""
+    return _mapped(embodiment, mapping_for(embodiment, mapping))
+
+
+@functools.cache
+def _mapped(embodiment: str, mapping: str) -> Embodiment:
+    from advdex_retarget.fingertips import FingertipHand
+
+    slots = get_embodiment(embodiment)
+    if mapping == "slots":
+        return slots
+    assert isinstance(slots, MappedHand)
+    return FingertipHand(slots, load_hand_description(embodiment), PAIRS[embodiment])

@@ -1,0 +1,140 @@
+"""A robot hand whose JAAS finger slots are the canonical hand's pose that puts its fingertips where the robot's
+are (docs/embodiments.md, "Fingertip mapping"):
+
+- to JAAS: robot joints -> the robot's keypoints (forward kinematics) -> the canonical hand's joints that reach
+  them (the slot map's pose as the start);
+- from JAAS: the canonical hand's keypoints -> the robot's joints that reach them, within their limits (the slot
+  map's joints as the start).
+
+Both ways solve with dex-retargeting's position optimiser (``solver.PointSolver``), frame after frame, each frame
+starting where the last one ended. The wrist is the slot map's (the mapping file's wrist frame). A target the
+robot cannot reach gives its nearest pose; the frames farther than REACH_TOLERANCE from a target are counted in
+the report (entry "unreachable", its largest distance in metres), never clipped silently.
+"""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+
+from advdex_common import jaas
+from advdex_common.description import KinematicTree
+from advdex_common.embodiments.base import ClipReport, Embodiment
+from advdex_common.embodiments.mapped import MappedHand
+from advdex_common.kinematics import KEYPOINT_NAMES, canonical_hand_description, hand_keypoints, mirror_hand
+from advdex_retarget.solver import PointSolver
+
+REACH_TOLERANCE = 0.005  # m: a keypoint farther than this from its target makes the frame count as unreachable
+UNREACHABLE = "unreachable"
+_WRIST_AT_ORIGIN = np.array([0.0, 0, 0, 1, 0, 0, 0, 1, 0])  # t = 0, R = I: keypoints in the canonical wrist frame
+
+
+def _canonical_joint(slot: str) -> str:
+    """A JAAS finger slot -> the canonical URDF's joint (``index.mcp.z`` -> ``index_mcp_z``)."""
+    return slot.replace(".", "_")
+
+
+def _ancestors(tree: KinematicTree, link: str) -> list[str]:
+    """The joints from the root to ``link``, root first."""
+    by_child = {j.child: j for j in tree.joints}
+    path = []
+    while link in by_child:
+        path.insert(0, by_child[link])
+        link = by_child[link].parent
+    return [j.name for j in path]
+
+
+class FingertipHand(Embodiment):
+    """``slots`` (the hand's mapping file) with its fingers mapped through keypoints: ``pairs`` is a tuple of
+    (canonical keypoint, robot link) whose positions are matched, ``tree`` the robot's kinematic tree (its right
+    hand; the left is its mirror image and takes the same joint values).
+
+    ``scaled``: a robot point is its finger's base plus ``scale`` times the canonical point from the canonical
+    finger's base (``scale`` the ratio of the two fingers' rest lengths, base to tip; the bases are each finger's
+    first joint), so that a stretched finger maps to a stretched finger; otherwise the points are matched as they
+    are (in the robot's root frame, placed by the wrist frame)."""
+
+    def __init__(self, slots: MappedHand, tree: KinematicTree, pairs: tuple[tuple[str, str], ...], scaled: bool = True):
+        self.slots = slots
+        self.name, self.native_names, self.joint_names = slots.name, slots.native_names, slots.joint_names
+        self.pairs, self.scaled = pairs, scaled
+        self.rotation, self.xyz = slots.wrist_in_canonical["right"]  # the robot's root frame in the canonical one
+        fingers = [f for f in jaas.FINGERS if any(h.startswith(f) for h, _ in pairs)]
+        self.finger_slots = np.array([i for i, s in enumerate(jaas.HAND_SLOT_NAMES) if s.split(".")[0] in fingers])
+        self.mask = np.zeros(jaas.HAND_DIM, bool)
+        self.mask[jaas.WRIST] = True
+        self.mask[self.finger_slots] = True
+        self.keypoints = np.array([KEYPOINT_NAMES.index(h) for h, _ in pairs])
+        human_joints = tuple(_canonical_joint(jaas.HAND_SLOT_NAMES[i]) for i in self.finger_slots)
+        self.human = PointSolver(canonical_hand_description("right"), tuple(h for h, _ in pairs), human_joints)
+        self.robot = PointSolver(tree, tuple(r for _, r in pairs))
+        if self.robot.joint_names != self.joint_names:
+            raise ValueError(f"{self.name}: the tree's actuated joints {self.robot.joint_names} are not the mapping's")
+        # per pair: the finger's base in both hands (robot root frame) and the scale between them
+        rest = self._in_robot(hand_keypoints(np.concatenate([_WRIST_AT_ORIGIN, np.zeros(45)]))[self.keypoints])
+        robot_rest = self.robot.points(np.zeros(len(self.joint_names)))
+        self.robot_base, self.human_base, self.scale = robot_rest.copy(), rest.copy(), np.ones((len(pairs), 1))
+        if scaled:
+            robot_root = self.robot.robot
+            for k, (human, link) in enumerate(pairs):
+                first = tree.joint(_ancestors(tree, link)[0]).child
+                robot_root.compute_forward_kinematics(self.robot.full_qpos(np.zeros(len(self.joint_names))))
+                self.robot_base[k] = robot_root.get_link_pose(robot_root.get_link_index(first))[:3, 3]
+                finger = human.rstrip("0123456789").removesuffix("_tip")
+                self.human_base[k] = self._in_robot(
+                    hand_keypoints(np.r_[_WRIST_AT_ORIGIN, np.zeros(45)])[KEYPOINT_NAMES.index(f"{finger}1")]
+                )
+            self.scale = np.linalg.norm(robot_rest - self.robot_base, axis=1, keepdims=True) / np.linalg.norm(
+                rest - self.human_base, axis=1, keepdims=True
+            )
+        else:
+            self.human_base = self.robot_base
+        self.lock = threading.Lock()  # the solvers keep pinocchio's state: one conversion at a time
+
+    def _in_robot(self, points: np.ndarray) -> np.ndarray:
+        """Points in the canonical wrist frame -> the robot's root frame."""
+        return (points - self.xyz) @ self.rotation
+
+    def _in_canonical(self, points: np.ndarray) -> np.ndarray:
+        return points @ self.rotation.T + self.xyz
+
+    @property
+    def report_names(self) -> tuple[str, ...]:
+        return (UNREACHABLE,)
+
+    def hand_mask(self, side: str) -> np.ndarray:
+        return self.mask.copy()
+
+    def hand_to_jaas(self, native: np.ndarray, side: str) -> np.ndarray:
+        out = self.slots.hand_to_jaas(native, side)  # the wrist, and the slot map's fingers to start from
+        flat = np.asarray(native, np.float64).reshape(-1, self.native_dim)
+        if not len(flat):
+            return np.where(self.mask, out, 0.0)
+        right = out.reshape(-1, jaas.HAND_DIM) if side == "right" else mirror_hand(out.reshape(-1, jaas.HAND_DIM))
+        right = np.where(self.mask, right, 0.0)
+        with self.lock:
+            points = np.stack([self.robot.points(q) for q in flat[:, 6:]])
+            targets = self._in_canonical(self.human_base + (points - self.robot_base) / self.scale)
+            right[:, self.finger_slots], _, _ = self.human.solve(targets, right[0, self.finger_slots])
+        hand = right if side == "right" else mirror_hand(right)
+        hand[:, jaas.WRIST] = out.reshape(-1, jaas.HAND_DIM)[:, jaas.WRIST]
+        return hand.reshape(out.shape)
+
+    def hand_from_jaas(self, hand: np.ndarray, side: str) -> tuple[np.ndarray, ClipReport]:
+        native, _ = self.slots.hand_from_jaas(hand, side)  # the wrist, and the slot map's joints to start from
+        flat = native.reshape(-1, self.native_dim)
+        if not len(flat):
+            return native, ClipReport.none(self.report_names)
+        right = np.asarray(hand, np.float64).reshape(-1, jaas.HAND_DIM)
+        right = (right if side == "right" else mirror_hand(right)).copy()
+        right[:, jaas.WRIST] = _WRIST_AT_ORIGIN
+        points = self._in_robot(hand_keypoints(right)[:, self.keypoints])
+        targets = self.robot_base + self.scale * (points - self.human_base)
+        with self.lock:
+            flat[:, 6:], distances, _ = self.robot.solve(targets, flat[0, 6:])
+        worst = distances.max(axis=1)
+        report = ClipReport(
+            (UNREACHABLE,), np.array([(worst > REACH_TOLERANCE).sum()]), np.array([worst.max(initial=0.0)])
+        )
+        return flat.reshape(native.shape), report
