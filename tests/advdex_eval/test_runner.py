@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 
 from advdex_common import jaas, threads
+from advdex_common.embodiments import ClipReport
 from advdex_common.errors import InputError
 from advdex_eval.runner.execute import checked_action, run_trial
 from advdex_eval.runner.perturb import Perturbation
@@ -61,7 +62,7 @@ class FakeEmbodiment:
 
     def from_jaas(self, vector, mask=None):
         vector = np.where(mask, vector, 0.0) if mask is not None else vector
-        return np.concatenate([vector[..., 0:3], vector[..., 54:57]], -1).astype(np.float32), None
+        return np.concatenate([vector[..., 0:3], vector[..., 54:57]], -1).astype(np.float32), ClipReport.none()
 
 
 class PointClipping(NamedTuple):
@@ -90,6 +91,7 @@ class FakeEnv:
         physics_hz=500,
         render=True,
         grasp_margin=0.0,
+        mapping=None,
     ):
         self.task, self.size, self.dt, self.render = task, image_size, 1.0 / control_hz, render
         self.embodiment, self.time_limit_s = FakeEmbodiment(), 1.0

@@ -12,6 +12,8 @@ from advdex_common.embodiments import Embodiment, MappedHand, get_embodiment
 from advdex_common.errors import InputError
 
 MAPPINGS = ("fingertips", "slots")
+REACH_TOLERANCE = 0.005  # m: a keypoint farther than this from its target makes the frame count as unreachable
+UNREACHABLE = "unreachable"  # the entry of the fingertip mapping's report: frames, and the largest distance (m)
 DEFAULT_MAPPING = {"dexh13": "fingertips"}  # every other embodiment: slots (MANO's are the canonical hand's own)
 # (canonical keypoint, robot link) pairs matched by the fingertip mapping, per robot hand
 PAIRS = {
@@ -53,4 +55,13 @@ def _mapped(embodiment: str, mapping: str) -> Embodiment:
     if mapping == "slots":
         return slots
     assert isinstance(slots, MappedHand)
-    return FingertipHand(slots, load_hand_description(embodiment), PAIRS[embodiment])
+    import os  # EXPERIMENT
+
+    pairs = {
+        "tips": PAIRS[embodiment],
+        "dips": PAIRS[embodiment] + tuple((f + "3", f + "_link_3") for f in ("thumb", "index", "middle", "ring")),
+        "tipsk": PAIRS[embodiment] + tuple((f + "1", f + "_link_1") for f in ("index", "middle", "ring")),
+        "pips": PAIRS[embodiment]
+        + tuple((f + k, f"{f}_link_{k}") for f in ("thumb", "index", "middle", "ring") for k in "23"),
+    }[os.environ.get("XP", "tips")]
+    return FingertipHand(slots, load_hand_description(embodiment), pairs, os.environ.get("XS", "1") == "1")

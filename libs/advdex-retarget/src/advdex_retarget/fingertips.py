@@ -14,25 +14,52 @@ the report (entry "unreachable", its largest distance in metres), never clipped 
 
 from __future__ import annotations
 
+import dataclasses
+import os
 import threading
 
 import numpy as np
 
 from advdex_common import jaas
-from advdex_common.description import KinematicTree
-from advdex_common.embodiments.base import ClipReport, Embodiment
+from advdex_common.description import Joint, KinematicTree, Link
+from scipy.spatial.transform import Rotation
+
+from advdex_common.embodiments.base import ClipReport, Embodiment, native_to_pose, pose_to_native
 from advdex_common.embodiments.mapped import MappedHand
 from advdex_common.kinematics import KEYPOINT_NAMES, canonical_hand_description, hand_keypoints, mirror_hand
+from advdex_retarget import REACH_TOLERANCE, UNREACHABLE
 from advdex_retarget.solver import PointSolver
 
-REACH_TOLERANCE = 0.005  # m: a keypoint farther than this from its target makes the frame count as unreachable
-UNREACHABLE = "unreachable"
 _WRIST_AT_ORIGIN = np.array([0.0, 0, 0, 1, 0, 0, 0, 1, 0])  # t = 0, R = I: keypoints in the canonical wrist frame
 
 
 def _canonical_joint(slot: str) -> str:
     """A JAAS finger slot -> the canonical URDF's joint (``index.mcp.z`` -> ``index_mcp_z``)."""
     return slot.replace(".", "_")
+
+
+WRIST_REACH, WRIST_TURN = 0.04, 0.4  # m, rad: how far the fingertip mapping may move the wrist from the command
+FLOATING = ("wrist_x", "wrist_y", "wrist_z", "wrist_rx", "wrist_ry", "wrist_rz")
+
+
+def with_floating_wrist(tree: KinematicTree) -> KinematicTree:
+    """``tree`` under six joints that move its root (translation x, y, z, then rotation about x, y, z, in the
+    root's frame), within WRIST_REACH and WRIST_TURN."""
+    chain = ["retarget_base", *(f"{name}_link" for name in FLOATING[:-1]), tree.root]
+    joints = tuple(
+        Joint(
+            name,
+            chain[k],
+            chain[k + 1],
+            type="prismatic" if k < 3 else "revolute",
+            axis=tuple(float(a == k % 3) for a in range(3)),
+            lower=-(WRIST_REACH if k < 3 else WRIST_TURN),
+            upper=WRIST_REACH if k < 3 else WRIST_TURN,
+        )
+        for k, name in enumerate(FLOATING)
+    )
+    links = tuple(Link(name) for name in chain[:-1])
+    return dataclasses.replace(tree, links=links + tree.links, joints=joints + tree.joints)
 
 
 def _ancestors(tree: KinematicTree, link: str) -> list[str]:
@@ -69,6 +96,8 @@ class FingertipHand(Embodiment):
         human_joints = tuple(_canonical_joint(jaas.HAND_SLOT_NAMES[i]) for i in self.finger_slots)
         self.human = PointSolver(canonical_hand_description("right"), tuple(h for h, _ in pairs), human_joints)
         self.robot = PointSolver(tree, tuple(r for _, r in pairs))
+        self.floating = os.environ.get("XF") == "1"
+        self.mover = PointSolver(with_floating_wrist(tree), tuple(r for _, r in pairs)) if self.floating else self.robot
         if self.robot.joint_names != self.joint_names:
             raise ValueError(f"{self.name}: the tree's actuated joints {self.robot.joint_names} are not the mapping's")
         # per pair: the finger's base in both hands (robot root frame) and the scale between them
@@ -132,7 +161,14 @@ class FingertipHand(Embodiment):
         points = self._in_robot(hand_keypoints(right)[:, self.keypoints])
         targets = self.robot_base + self.scale * (points - self.human_base)
         with self.lock:
-            flat[:, 6:], distances, _ = self.robot.solve(targets, flat[0, 6:])
+            if self.floating:
+                q, distances, _ = self.mover.solve(targets, np.r_[np.zeros(6), flat[0, 6:]])
+                flat[:, 6:] = q[:, 6:]
+                r_wn, p_wn = native_to_pose(flat[:, :6])
+                r_off = Rotation.from_euler("XYZ", q[:, 3:6]).as_matrix()
+                flat[:, :6] = pose_to_native(r_wn @ r_off, p_wn + np.einsum("nij,nj->ni", r_wn, q[:, :3]))
+            else:
+                flat[:, 6:], distances, _ = self.robot.solve(targets, flat[0, 6:])
         worst = distances.max(axis=1)
         report = ClipReport(
             (UNREACHABLE,), np.array([(worst > REACH_TOLERANCE).sum()]), np.array([worst.max(initial=0.0)])

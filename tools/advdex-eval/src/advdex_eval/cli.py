@@ -18,6 +18,10 @@ from advdex_eval.predict import predict_command
 from advdex_eval.replay import replay_command
 
 EMBODIMENTS = ("dexh13", "mano", "gripper")
+MAPPING_HELP = (
+    "how JAAS maps to the hand: fingertips (the canonical hand's fingertips, retargeted) or slots (the direct "
+    "slot map) [fingertips on the DexH13, slots on the others; the scripted planner's own: slots]"
+)
 GRASP_MARGIN_HELP = (
     "JAAS rad a finger touching an object closes past the policy's command (for a policy cloned "
     "from observed states, as human data are; replay's default for them)"
@@ -75,6 +79,7 @@ def trials(
     control_hz: Annotated[float, typer.Option(min=0.1, help="control rate (physics runs at 500 Hz)")] = 10.0,
     replan: Annotated[int, typer.Option(min=1, help="chunk steps executed before the policy replans")] = 8,
     grasp_margin: Annotated[float, typer.Option(min=0, metavar="RAD", help=GRASP_MARGIN_HELP)] = 0.0,
+    mapping: Annotated[str | None, typer.Option(help=MAPPING_HELP)] = None,
     image_size: Annotated[int, typer.Option(min=8, help="camera image side the policy sees (pixels)")] = 96,
     video: Annotated[int, typer.Option(min=0, help="write the first N trials of each task as MP4 (GIF)")] = 0,
     video_size: Annotated[int, typer.Option(min=16, help="video frame side (pixels)")] = 256,
@@ -93,7 +98,7 @@ def trials(
     from advdex_eval import tasks as task_registry
     from advdex_eval.runner.plan import build_plan, parse_shard, select_tasks
     from advdex_eval.runner.plan import shard as take_shard
-    from advdex_eval.runner.registry import PolicyContext, resolve_policy
+    from advdex_eval.runner.registry import PolicyContext, resolve_policy, run_mapping
     from advdex_eval.runner.run import evaluate
     from advdex_eval.runner.workers import WorkerConfig, worker_threads
     from advdex_eval.sim.rates import PHYSICS_HZ, check_control_hz
@@ -106,6 +111,7 @@ def trials(
     groups = {"seen": task_registry.SEEN_TASKS, "human": task_registry.HUMAN_ONLY_TASKS, "all": task_registry.TASKS}
     names = select_tasks(tasks, list(task_registry.TASKS), groups)
     spec = resolve_policy(_policy_text(policy))
+    mapping = run_mapping(spec, embodiment, mapping)
     plan = build_plan(names, n_trials, lambda t: task_registry.protocol(t, seed=seed, variant=variant))
     i, n = parse_shard(shard)
     mine = take_shard(plan, i, n)
@@ -120,6 +126,7 @@ def trials(
         "image_size": image_size,
         "time_limit_s": time_limit,
         "grasp_margin": grasp_margin,
+        "mapping": mapping,
     }
     run = {
         "policy": spec.label,
@@ -141,13 +148,14 @@ def trials(
         replan=replan,
         time_limit_s=time_limit,
         grasp_margin=grasp_margin,
+        mapping=mapping,
         video=video,
         video_size=video_size,
         threads=worker_threads(workers),
     )
     note(
         f"{len(mine)} trials ({len(names)} tasks{f', shard {shard}' if shard else ''}) of {spec.label} on "
-        f"{embodiment}, {workers} worker(s) -> {out}",
+        f"{embodiment} ({mapping} mapping), {workers} worker(s) -> {out}",
         quiet=quiet,
     )
     outcome = evaluate(

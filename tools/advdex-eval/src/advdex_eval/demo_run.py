@@ -89,7 +89,7 @@ def record_demos(
     from advdex_eval.runner.local import run_local
     from advdex_eval.runner.perturb import Perturbation
     from advdex_eval.runner.plan import Trial
-    from advdex_eval.runner.registry import PolicyContext, resolve_policy
+    from advdex_eval.runner.registry import PolicyContext, resolve_policy, run_mapping
     from advdex_eval.runner.workers import WorkerConfig, run_pool, worker_threads
     from advdex_eval.sim.rates import PHYSICS_HZ
 
@@ -124,6 +124,7 @@ def record_demos(
         time_limit_s=time_limit_s,
         threads=worker_threads(max(1, workers)),
         perturb=Perturbation(perturb),
+        mapping=run_mapping(spec, sim, None),
         env_target=env_target,
         watch="advdex_eval.demo_recorder:Recorder",
         watch_argument=settings,

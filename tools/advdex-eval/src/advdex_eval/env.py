@@ -17,7 +17,6 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco
 import numpy as np
 
-from advdex_common.embodiments import get_embodiment
 from advdex_common.errors import InputError
 from advdex_eval.sim import EMBODIMENTS, PHYSICS_HZ, HandModel, substeps
 from advdex_eval.sim.grasp_margin import GraspMargin
@@ -25,6 +24,7 @@ from advdex_eval.sim.render import OffscreenRenderer
 from advdex_eval.tasks import TrialSpec, get_task, protocol
 from advdex_eval.tasks.scene import HAND_PREFIX, LOOKS, camera_pose
 from advdex_eval.tasks.state import pose
+from advdex_retarget import mapped_embodiment, mapping_for
 
 CAMERA_JITTER_STREAM = 0x43414D  # "CAM": the jitter's own random stream, so the scene's draws do not change
 
@@ -69,7 +69,10 @@ class TaskEnv:
 
     ``grasp_margin`` (JAAS radians, 0: none) closes the flexion targets of a finger that touches an object past
     the command by that much (``sim.grasp_margin``; for commands that are observed states); ``command`` stays
-    the command given."""
+    the command given.
+
+    ``mapping`` (fingertips | slots; None: the embodiment's default, advdex_retarget) is how JAAS vectors map to
+    the hand and back: ``embodiment`` converts them (docs/embodiments.md, "Fingertip mapping")."""
 
     def __init__(
         self,
@@ -83,6 +86,7 @@ class TaskEnv:
         shadows: bool = False,
         camera_jitter: tuple[float, float] | None = None,
         grasp_margin: float = 0.0,
+        mapping: str | None = None,
     ):
         self.task = get_task(task)
         self.task.check_variant(variant)
@@ -94,7 +98,8 @@ class TaskEnv:
         if steps is None:
             raise InputError(f"physics_hz / control_hz must be a whole number >= 1, got {physics_hz} / {control_hz}")
         self.embodiment_name, self.variant, self.image_size = embodiment, variant, int(image_size)
-        self.embodiment = get_embodiment(embodiment)
+        self.mapping = mapping_for(embodiment, mapping)
+        self.embodiment = mapped_embodiment(embodiment, self.mapping)
         self.substeps, self.timestep = steps, 1.0 / physics_hz
         self.rendering, self.shadows = render, shadows
         if camera_jitter is not None and (len(camera_jitter) != 2 or min(camera_jitter) < 0):

@@ -16,6 +16,10 @@ IMAGE_SIZE = 16  # the replay policy needs no image, so the workers never render
 # JAAS rad: the grasp margin (sim.grasp_margin) of a store whose actions are next states, none for recorded commands;
 # chosen on other demonstrations than those of the measured table (docs/advdex-eval.md, "Grasp margin")
 OBSERVED_STATES_MARGIN = 0.2
+MAPPING_HELP = (
+    "how the store's JAAS actions map to the hand: fingertips (retargeted) or slots (the direct slot map) "
+    "[fingertips on the DexH13, slots on the others]"
+)
 MARGIN_HELP = (
     f"JAAS rad a finger touching an object closes past the actions [{OBSERVED_STATES_MARGIN:g} where they "
     "are next states, 0 where they are recorded commands]"
@@ -53,6 +57,7 @@ def replay_command(
     control_hz: Annotated[float | None, typer.Option(min=0.1, help="control rate [the store's fps]")] = None,
     replan: Annotated[int, typer.Option(min=1, help="chunk steps executed before the next chunk")] = 8,
     grasp_margin: Annotated[float | None, typer.Option(min=0, metavar="RAD", help=MARGIN_HELP)] = None,
+    mapping: Annotated[str | None, typer.Option(help=MAPPING_HELP)] = None,
     out: Annotated[Path | None, typer.Option(help="results directory [eval/replay-<store>-<embodiment>]")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="print the summary JSON instead of its path")] = False,
     trial_timeout: Annotated[float, typer.Option(min=1, help="seconds before a trial's worker counts as hung")] = 600,
@@ -63,7 +68,7 @@ def replay_command(
     initial state and report the success rate: the ceiling of a policy that clones the store."""
     from advdex_common.store import open_store
     from advdex_eval.cli import report
-    from advdex_eval.runner.registry import PolicyContext, resolve_policy
+    from advdex_eval.runner.registry import PolicyContext, resolve_policy, run_mapping
     from advdex_eval.runner.run import evaluate
     from advdex_eval.runner.workers import WorkerConfig, worker_threads
     from advdex_eval.sim.rates import PHYSICS_HZ
@@ -84,6 +89,7 @@ def replay_command(
     if grasp_margin is None:
         grasp_margin = 0.0 if store.has_actions else OBSERVED_STATES_MARGIN
     spec = resolve_policy(f"replay:{store.url}")
+    mapping = run_mapping(spec, embodiment, mapping)
     out = out or Path("eval") / f"replay-{Path(store.url.rstrip('/')).name}-{embodiment}"
     settings = {
         "control_hz": control_hz,
@@ -92,6 +98,7 @@ def replay_command(
         "image_size": IMAGE_SIZE,
         "time_limit_s": None,
         "grasp_margin": grasp_margin,
+        "mapping": mapping,
     }
     run = {
         "policy": spec.label,
@@ -112,11 +119,12 @@ def replay_command(
         physics_hz=PHYSICS_HZ,
         replan=replan,
         grasp_margin=grasp_margin,
+        mapping=mapping,
         threads=worker_threads(workers),
     )
     actions = "recorded commands" if store.has_actions else "next states"
     note(
-        f"replaying {len(plan)} episodes of {store.url} ({actions}) on {embodiment}, grasp margin "
+        f"replaying {len(plan)} episodes of {store.url} ({actions}) on {embodiment} ({mapping} mapping), grasp margin "
         f"{grasp_margin:g} rad, {workers} worker(s) -> {out}",
         quiet=quiet,
     )

@@ -13,6 +13,7 @@ import numpy as np
 from advdex_common import jaas
 from advdex_eval.runner.perturb import Perturbation, Perturber
 from advdex_eval.runner.plan import Trial
+from advdex_retarget import UNREACHABLE
 
 TIME_EPS = 1e-9
 PERTURB_STREAM = zlib.crc32(b"advdex-eval perturbed execution")
@@ -49,6 +50,7 @@ def error_record(trial: Trial, reason: str, wall_s: float | None = None) -> dict
         "clipped_steps": None,
         "clipped_by": None,
         "limit_ratio_max": None,
+        "unreachable_frames": None,
     }
 
 
@@ -113,10 +115,11 @@ def run_trial(
         return env.done or observation["time"] >= limit - TIME_EPS
 
     watch(env)
-    steps, success, reason, clippings = 0, False, None, []
+    steps, success, reason, clippings, unreachable = 0, False, None, [], 0
     while not (success or over()):
         chunk, mask = checked_action(policy.act(observation))
-        native, _ = env.embodiment.from_jaas(chunk[:replan], mask[:replan])
+        native, report = env.embodiment.from_jaas(chunk[:replan], mask[:replan])
+        unreachable += report.summary().get(UNREACHABLE, {}).get("frames", 0)
         executed = native
         if perturber is not None:
             executed, _ = env.embodiment.from_jaas(perturber(chunk[:replan], mask[:replan]), mask[:replan])
@@ -139,4 +142,5 @@ def run_trial(
         "reason": None if success else reason,
         "wall_s": round(time.perf_counter() - start, 3),
         **clip_fields(clippings),
+        "unreachable_frames": unreachable,
     }

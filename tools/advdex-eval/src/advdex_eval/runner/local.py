@@ -42,6 +42,7 @@ class EnvCache:
                 physics_hz=c.physics_hz,
                 render=self.render,
                 grasp_margin=c.grasp_margin,
+                mapping=c.mapping,
             )
             self.task = task
         return self.env

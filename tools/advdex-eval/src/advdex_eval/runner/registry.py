@@ -33,6 +33,7 @@ class PolicySpec:
     label: str
     target: str
     argument: str | None = None
+    mapping: str | None = None  # the JAAS mapping its chunks are in, whatever the run's (None: the run's)
 
 
 @dataclass(frozen=True)
@@ -40,13 +41,17 @@ class PolicyEntry:
     target: str
     argument: str | None  # metavar of the part after "name:", None when the policy takes none
     help: str
+    mapping: str | None = None
 
 
 POLICIES: dict[str, PolicyEntry] = {
     "hold": PolicyEntry("advdex_eval.runner.policies:HoldPolicy", None, "the state repeated: holds still (a baseline)"),
     "random": PolicyEntry("advdex_eval.runner.policies:RandomPolicy", None, "random walks around the state (a floor)"),
     "replay": PolicyEntry("advdex_eval.runner.policies:ReplayPolicy", "STORE", "play back a demonstration of a store"),
-    "scripted": PolicyEntry("advdex_eval.planner:ScriptedPolicy", None, "the scripted planner, with privileged state"),
+    # the planner poses each hand through its slot map (planner.grip), so its chunks mean that map
+    "scripted": PolicyEntry(
+        "advdex_eval.planner:ScriptedPolicy", None, "the scripted planner, with privileged state", mapping="slots"
+    ),
 }
 CHECKPOINT_TARGET = "advdex_eval.runner.policies:checkpoint_policy"
 
@@ -75,7 +80,17 @@ def resolve_policy(text: str) -> PolicySpec:
     if (colon or argument) if entry.argument is None else not argument:
         form = name if entry.argument is None else f"{name}:{entry.argument}"
         raise InputError(f"--policy {text!r}: expected {form}")
-    return PolicySpec(text, entry.target, argument or None)
+    return PolicySpec(text, entry.target, argument or None, entry.mapping)
+
+
+def run_mapping(spec: PolicySpec, embodiment: str, requested: str | None) -> str:
+    """The JAAS mapping a run of ``spec`` on ``embodiment`` executes with: the policy's own where it has one,
+    else ``requested``, else the embodiment's default (advdex_retarget.mapping_for)."""
+    from advdex_retarget import mapping_for
+
+    if spec.mapping is not None and requested not in (None, spec.mapping):
+        raise InputError(f"--mapping {requested}: the policy {spec.label} plans in the {spec.mapping} mapping")
+    return mapping_for(embodiment, spec.mapping or requested)
 
 
 def build_policy(spec: PolicySpec, context: PolicyContext):

@@ -51,6 +51,8 @@ def clip_counts(records: list[dict]) -> dict:
         "clipped_steps": sum(r["clipped_steps"] for r in counted),
         "n_steps": sum(r["steps"] for r in counted),
         "n_clipped_trials": sum(r["clipped_steps"] > 0 for r in counted),
+        # frames of the executed chunks the hand could not reach (the fingertip mapping: its nearest pose ran)
+        "unreachable_frames": sum(r.get("unreachable_frames") or 0 for r in counted),
     }
 
 

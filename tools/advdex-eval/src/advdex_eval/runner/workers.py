@@ -54,6 +54,7 @@ class WorkerConfig:
     threads: int = 1  # torch threads per worker
     perturb: Perturbation = Perturbation()  # perturbed execution (demos' --perturb; scale 0: none; runner.perturb)
     grasp_margin: float = 0.0  # JAAS rad a touching finger closes past its command (TaskEnv; 0: none)
+    mapping: str | None = None  # how JAAS maps to the hand: fingertips | slots (TaskEnv; None: the embodiment's)
     # "module:callable" built once per worker as callable(config): an object with begin(trial), __call__(env)
     # (after the reset and every control step), finish(record) -> fields added to the record, close();
     # advdex_eval.demo_recorder records demonstrations with it. ``watch_argument`` is its settings (picklable).
