@@ -4,7 +4,9 @@ rate any policy that clones the store can at best reach (docs/advdex-eval.md, "R
 replay their recorded commands (target >= 95% each); the human hand's (glove labels, no commands) replay its next
 observed states, on the simulated human hand and on the DexH13 (the JAAS transfer ceiling), each with the grasp
 margins of ``--margins`` (``auto``: replay's default, the margin for next states and none for commands;
-docs/advdex-eval.md, "Grasp margin").
+docs/advdex-eval.md, "Grasp margin"). ``--finger-map`` picks how JAAS maps to and from the robot hands
+(``fingertips`` or ``slots``; ``auto``: each tool's default, fingertips on the DexH13: docs/embodiments.md,
+"Fingertip mapping").
 
 Every stage is a file under ``--work``, skipped when it exists (a killed run resumes). Prints one JSON line per
 (task, recorded on, replayed on, margin). About 15 minutes for the 9 tasks with N = 10 on this project's 2-core
@@ -12,6 +14,7 @@ CPU. ``--seed`` picks other demonstrations (a margin is chosen on other seeds th
 
     uv run python bench/bench_replay.py [--tasks all] [-n 10] [--runs robots|human|all] [--margins auto,0,0.2]
                                         [--seed 0] [--workers 2] [--work bench/out/replay]
+                                        [--finger-map auto|fingertips|slots]
 """
 
 from __future__ import annotations
@@ -48,17 +51,21 @@ def sh(command: str, log: Path) -> None:
 
 
 def ceiling(work: Path, task: str, recorded: str, source: str, replayed: str, margin: str, args, log: Path) -> dict:
+    fingers = "" if args.finger_map == "auto" else f" --finger-map {args.finger_map}"
     stem = f"{task}-{recorded}" + (f"-seed{args.seed}" if args.seed else "")
+    stem += "" if args.finger_map == "auto" or recorded == "mano" else f"-{args.finger_map}"
     store = work / f"{stem}.jaas.zarr"
+    mapped = "" if source == "mano" else fingers  # MANO's joints are the canonical hand's: no finger map
     if not store.exists():
         sh(
             f"advdex-eval demos --embodiment {recorded} --task {task} -n {args.n} --seed {args.seed} --image-size 16 "
-            f"--workers {args.workers} --out {work / f'demos-{stem}'} --overwrite --quiet | jaas-map --from {source} "
-            f"--out {store} --overwrite --quiet",
+            f"--workers {args.workers} --out {work / f'demos-{stem}'} --overwrite --quiet | "
+            f"jaas-map --from {source}{mapped} --out {store} --overwrite --quiet",
             log,
         )
     out = work / (f"replay-{stem}-on-{replayed}" + ("" if margin == "auto" else f"-margin{margin}"))
-    option = "" if margin == "auto" else f" --grasp-margin {margin}"
+    out = out.with_name(out.name + ("" if args.finger_map == "auto" or replayed == "mano" else f"-{args.finger_map}"))
+    option = ("" if margin == "auto" else f" --grasp-margin {margin}") + ("" if replayed == "mano" else fingers)
     if not (out / "summary.json").exists():
         sh(
             f"advdex-eval replay {store} --embodiment {replayed} --workers {args.workers}{option} --out {out} "
@@ -75,6 +82,8 @@ def ceiling(work: Path, task: str, recorded: str, source: str, replayed: str, ma
         "actions": "next states" if source == "mano" else "commands",
         "seed": args.seed,
         "grasp_margin": summary["settings"]["grasp_margin"],
+        "finger_map": summary["settings"]["finger_map"],
+        "unreachable_frames": overall.get("unreachable_frames"),
         "n": overall["n_trials"],
         "success_rate": overall["success_rate"],
         "ci95": overall["ci95"],
@@ -93,6 +102,7 @@ def main() -> None:
     parser.add_argument("--margins", default="auto", help="grasp margins (comma-separated rad, or auto)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the demonstrations")
     parser.add_argument("--workers", type=int, default=2, help="worker processes of demos and replay")
+    parser.add_argument("--finger-map", default="auto", choices=("auto", "fingertips", "slots"))
     args = parser.parse_args()
     args.work.mkdir(parents=True, exist_ok=True)
     os.environ.setdefault("MUJOCO_GL", "egl")

@@ -55,13 +55,4 @@ def _mapped(embodiment: str, mapping: str) -> Embodiment:
     if mapping == "slots":
         return slots
     assert isinstance(slots, MappedHand)
-    import os  # EXPERIMENT
-
-    pairs = {
-        "tips": PAIRS[embodiment],
-        "dips": PAIRS[embodiment] + tuple((f + "3", f + "_link_3") for f in ("thumb", "index", "middle", "ring")),
-        "tipsk": PAIRS[embodiment] + tuple((f + "1", f + "_link_1") for f in ("index", "middle", "ring")),
-        "pips": PAIRS[embodiment]
-        + tuple((f + k, f"{f}_link_{k}") for f in ("thumb", "index", "middle", "ring") for k in "23"),
-    }[os.environ.get("XP", "tips")]
-    return FingertipHand(slots, load_hand_description(embodiment), pairs, os.environ.get("XS", "1") == "1")
+    return FingertipHand(slots, load_hand_description(embodiment), PAIRS[embodiment])

@@ -15,15 +15,13 @@ the report (entry "unreachable", its largest distance in metres), never clipped 
 from __future__ import annotations
 
 import dataclasses
-import os
 import threading
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from advdex_common import jaas
 from advdex_common.description import Joint, KinematicTree, Link
-from scipy.spatial.transform import Rotation
-
 from advdex_common.embodiments.base import ClipReport, Embodiment, native_to_pose, pose_to_native
 from advdex_common.embodiments.mapped import MappedHand
 from advdex_common.kinematics import KEYPOINT_NAMES, canonical_hand_description, hand_keypoints, mirror_hand
@@ -38,7 +36,8 @@ def _canonical_joint(slot: str) -> str:
     return slot.replace(".", "_")
 
 
-WRIST_REACH, WRIST_TURN = 0.04, 0.4  # m, rad: how far the fingertip mapping may move the wrist from the command
+# m, rad: how far the fingertip mapping may move the wrist from the command, for a frame the fingers cannot reach
+WRIST_REACH, WRIST_TURN = 0.03, 0.3
 FLOATING = ("wrist_x", "wrist_y", "wrist_z", "wrist_rx", "wrist_ry", "wrist_rz")
 
 
@@ -77,15 +76,16 @@ class FingertipHand(Embodiment):
     (canonical keypoint, robot link) whose positions are matched, ``tree`` the robot's kinematic tree (its right
     hand; the left is its mirror image and takes the same joint values).
 
-    ``scaled``: a robot point is its finger's base plus ``scale`` times the canonical point from the canonical
-    finger's base (``scale`` the ratio of the two fingers' rest lengths, base to tip; the bases are each finger's
-    first joint), so that a stretched finger maps to a stretched finger; otherwise the points are matched as they
-    are (in the robot's root frame, placed by the wrist frame)."""
+    A robot point is its finger's base plus ``scale`` times the canonical point from the canonical finger's base
+    (the bases are each finger's first joint; ``scale`` the ratio of the two fingers' rest lengths, base to tip),
+    so that a stretched finger maps to a stretched finger and the round trip closes. A frame whose targets the
+    fingers cannot reach from the commanded wrist is solved again with the wrist free to move by WRIST_REACH
+    and WRIST_TURN (dex-retargeting's free-floating hand), from the commanded wrist."""
 
-    def __init__(self, slots: MappedHand, tree: KinematicTree, pairs: tuple[tuple[str, str], ...], scaled: bool = True):
+    def __init__(self, slots: MappedHand, tree: KinematicTree, pairs: tuple[tuple[str, str], ...]):
         self.slots = slots
         self.name, self.native_names, self.joint_names = slots.name, slots.native_names, slots.joint_names
-        self.pairs, self.scaled = pairs, scaled
+        self.pairs = pairs
         self.rotation, self.xyz = slots.wrist_in_canonical["right"]  # the robot's root frame in the canonical one
         fingers = [f for f in jaas.FINGERS if any(h.startswith(f) for h, _ in pairs)]
         self.finger_slots = np.array([i for i, s in enumerate(jaas.HAND_SLOT_NAMES) if s.split(".")[0] in fingers])
@@ -95,30 +95,20 @@ class FingertipHand(Embodiment):
         self.keypoints = np.array([KEYPOINT_NAMES.index(h) for h, _ in pairs])
         human_joints = tuple(_canonical_joint(jaas.HAND_SLOT_NAMES[i]) for i in self.finger_slots)
         self.human = PointSolver(canonical_hand_description("right"), tuple(h for h, _ in pairs), human_joints)
-        self.robot = PointSolver(tree, tuple(r for _, r in pairs))
-        self.floating = os.environ.get("XF") == "1"
-        self.mover = PointSolver(with_floating_wrist(tree), tuple(r for _, r in pairs)) if self.floating else self.robot
+        links = tuple(r for _, r in pairs)
+        self.robot = PointSolver(tree, links)
+        self.floating = PointSolver(with_floating_wrist(tree), links)
         if self.robot.joint_names != self.joint_names:
             raise ValueError(f"{self.name}: the tree's actuated joints {self.robot.joint_names} are not the mapping's")
-        # per pair: the finger's base in both hands (robot root frame) and the scale between them
-        rest = self._in_robot(hand_keypoints(np.concatenate([_WRIST_AT_ORIGIN, np.zeros(45)]))[self.keypoints])
+        # per pair: its finger's base in both hands (the robot's root frame) and the scale between the fingers
+        rest = hand_keypoints(np.concatenate([_WRIST_AT_ORIGIN, np.zeros(45)]))
         robot_rest = self.robot.points(np.zeros(len(self.joint_names)))
-        self.robot_base, self.human_base, self.scale = robot_rest.copy(), rest.copy(), np.ones((len(pairs), 1))
-        if scaled:
-            robot_root = self.robot.robot
-            for k, (human, link) in enumerate(pairs):
-                first = tree.joint(_ancestors(tree, link)[0]).child
-                robot_root.compute_forward_kinematics(self.robot.full_qpos(np.zeros(len(self.joint_names))))
-                self.robot_base[k] = robot_root.get_link_pose(robot_root.get_link_index(first))[:3, 3]
-                finger = human.rstrip("0123456789").removesuffix("_tip")
-                self.human_base[k] = self._in_robot(
-                    hand_keypoints(np.r_[_WRIST_AT_ORIGIN, np.zeros(45)])[KEYPOINT_NAMES.index(f"{finger}1")]
-                )
-            self.scale = np.linalg.norm(robot_rest - self.robot_base, axis=1, keepdims=True) / np.linalg.norm(
-                rest - self.human_base, axis=1, keepdims=True
-            )
-        else:
-            self.human_base = self.robot_base
+        bases = [tree.joint(_ancestors(tree, link)[0]).child for link in links]
+        self.robot_base = PointSolver(tree, tuple(bases)).points(np.zeros(len(self.joint_names)))
+        human_bases = [KEYPOINT_NAMES.index(h.rstrip("0123456789").removesuffix("_tip") + "1") for h, _ in pairs]
+        self.human_base = self._in_robot(rest[human_bases])
+        human_length = np.linalg.norm(self._in_robot(rest[self.keypoints]) - self.human_base, axis=1)
+        self.scale = (np.linalg.norm(robot_rest - self.robot_base, axis=1) / human_length)[:, None]
         self.lock = threading.Lock()  # the solvers keep pinocchio's state: one conversion at a time
 
     def _in_robot(self, points: np.ndarray) -> np.ndarray:
@@ -161,16 +151,20 @@ class FingertipHand(Embodiment):
         points = self._in_robot(hand_keypoints(right)[:, self.keypoints])
         targets = self.robot_base + self.scale * (points - self.human_base)
         with self.lock:
-            if self.floating:
-                q, distances, _ = self.mover.solve(targets, np.r_[np.zeros(6), flat[0, 6:]])
-                flat[:, 6:] = q[:, 6:]
-                r_wn, p_wn = native_to_pose(flat[:, :6])
-                r_off = Rotation.from_euler("XYZ", q[:, 3:6]).as_matrix()
-                flat[:, :6] = pose_to_native(r_wn @ r_off, p_wn + np.einsum("nij,nj->ni", r_wn, q[:, :3]))
-            else:
-                flat[:, 6:], distances, _ = self.robot.solve(targets, flat[0, 6:])
+            flat[:, 6:], distances, _ = self.robot.solve(targets, flat[0, 6:])
+            for k in np.flatnonzero(distances.max(axis=1) > REACH_TOLERANCE):
+                flat[k], distances[k] = self._moving_the_wrist(flat[k], targets[k])
         worst = distances.max(axis=1)
         report = ClipReport(
             (UNREACHABLE,), np.array([(worst > REACH_TOLERANCE).sum()]), np.array([worst.max(initial=0.0)])
         )
         return flat.reshape(native.shape), report
+
+    def _moving_the_wrist(self, native: np.ndarray, targets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """One frame solved with the wrist free to move (from the commanded wrist and the fixed-wrist joints):
+        its native vector and the keypoints' distances from their targets."""
+        q, distances, _ = self.floating.solve(targets[None], np.r_[np.zeros(6), native[6:]])
+        rotation, position = native_to_pose(native[:6])
+        offset = Rotation.from_euler("XYZ", q[0, 3:6]).as_matrix()  # the chain's x, y, z turns, intrinsic
+        wrist = pose_to_native(rotation @ offset, position + rotation @ q[0, :3])
+        return np.concatenate([wrist, q[0, 6:]]), distances[0]

@@ -25,12 +25,14 @@ from advdex_common.description import KinematicTree
 class Settings:
     """The optimiser's loss: a Huber loss over the points' distances (``huber_delta`` m: quadratic below it) plus
     ``norm_delta`` times the squared step from the frame's starting pose (which keeps redundant joints where they
-    start). dex-retargeting's defaults are 0.02, 4e-3 and 1e-5; these were measured better (docs/embodiments.md,
-    "Fingertip mapping"): its regulariser enters the gradient but not the loss, which stalls SLSQP."""
+    start). dex-retargeting's defaults are 0.02, 4e-3 and 1e-5 (and no limit on evaluations); these were measured better
+    (docs/embodiments.md, "Fingertip mapping"): its regulariser enters the gradient but not the loss, which
+    stalls SLSQP."""
 
     huber_delta: float = 0.005
     norm_delta: float = 0.0
     ftol_abs: float = 1e-8  # nlopt's stop: the loss changed less than this in a step
+    max_evaluations: int = 100  # nlopt's other stop, per frame: an unreachable target is not chased for long
 
 
 class PointSolver:
@@ -71,6 +73,7 @@ class PointSolver:
                 )
             )
         self.optimizer.opt.set_ftol_abs(settings.ftol_abs)
+        self.optimizer.opt.set_maxeval(settings.max_evaluations)
         self.fixed = np.zeros(len(self.optimizer.idx_pin2fixed))
         pinocchio_order = self.optimizer.idx_pin2target
         limits = self.robot.joint_limits[pinocchio_order]

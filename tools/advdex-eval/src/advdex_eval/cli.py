@@ -18,7 +18,7 @@ from advdex_eval.predict import predict_command
 from advdex_eval.replay import replay_command
 
 EMBODIMENTS = ("dexh13", "mano", "gripper")
-MAPPING_HELP = (
+FINGER_MAP_HELP = (
     "how JAAS maps to the hand: fingertips (the canonical hand's fingertips, retargeted) or slots (the direct "
     "slot map) [fingertips on the DexH13, slots on the others; the scripted planner's own: slots]"
 )
@@ -79,7 +79,7 @@ def trials(
     control_hz: Annotated[float, typer.Option(min=0.1, help="control rate (physics runs at 500 Hz)")] = 10.0,
     replan: Annotated[int, typer.Option(min=1, help="chunk steps executed before the policy replans")] = 8,
     grasp_margin: Annotated[float, typer.Option(min=0, metavar="RAD", help=GRASP_MARGIN_HELP)] = 0.0,
-    mapping: Annotated[str | None, typer.Option(help=MAPPING_HELP)] = None,
+    finger_map: Annotated[str | None, typer.Option(help=FINGER_MAP_HELP)] = None,
     image_size: Annotated[int, typer.Option(min=8, help="camera image side the policy sees (pixels)")] = 96,
     video: Annotated[int, typer.Option(min=0, help="write the first N trials of each task as MP4 (GIF)")] = 0,
     video_size: Annotated[int, typer.Option(min=16, help="video frame side (pixels)")] = 256,
@@ -111,7 +111,7 @@ def trials(
     groups = {"seen": task_registry.SEEN_TASKS, "human": task_registry.HUMAN_ONLY_TASKS, "all": task_registry.TASKS}
     names = select_tasks(tasks, list(task_registry.TASKS), groups)
     spec = resolve_policy(_policy_text(policy))
-    mapping = run_mapping(spec, embodiment, mapping)
+    mapping = run_mapping(spec, embodiment, finger_map)
     plan = build_plan(names, n_trials, lambda t: task_registry.protocol(t, seed=seed, variant=variant))
     i, n = parse_shard(shard)
     mine = take_shard(plan, i, n)
@@ -126,7 +126,7 @@ def trials(
         "image_size": image_size,
         "time_limit_s": time_limit,
         "grasp_margin": grasp_margin,
-        "mapping": mapping,
+        "finger_map": mapping,
     }
     run = {
         "policy": spec.label,
@@ -155,7 +155,7 @@ def trials(
     )
     note(
         f"{len(mine)} trials ({len(names)} tasks{f', shard {shard}' if shard else ''}) of {spec.label} on "
-        f"{embodiment} ({mapping} mapping), {workers} worker(s) -> {out}",
+        f"{embodiment} (finger map {mapping}), {workers} worker(s) -> {out}",
         quiet=quiet,
     )
     outcome = evaluate(

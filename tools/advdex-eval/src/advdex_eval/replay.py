@@ -16,7 +16,7 @@ IMAGE_SIZE = 16  # the replay policy needs no image, so the workers never render
 # JAAS rad: the grasp margin (sim.grasp_margin) of a store whose actions are next states, none for recorded commands;
 # chosen on other demonstrations than those of the measured table (docs/advdex-eval.md, "Grasp margin")
 OBSERVED_STATES_MARGIN = 0.2
-MAPPING_HELP = (
+FINGER_MAP_HELP = (
     "how the store's JAAS actions map to the hand: fingertips (retargeted) or slots (the direct slot map) "
     "[fingertips on the DexH13, slots on the others]"
 )
@@ -57,7 +57,7 @@ def replay_command(
     control_hz: Annotated[float | None, typer.Option(min=0.1, help="control rate [the store's fps]")] = None,
     replan: Annotated[int, typer.Option(min=1, help="chunk steps executed before the next chunk")] = 8,
     grasp_margin: Annotated[float | None, typer.Option(min=0, metavar="RAD", help=MARGIN_HELP)] = None,
-    mapping: Annotated[str | None, typer.Option(help=MAPPING_HELP)] = None,
+    finger_map: Annotated[str | None, typer.Option(help=FINGER_MAP_HELP)] = None,
     out: Annotated[Path | None, typer.Option(help="results directory [eval/replay-<store>-<embodiment>]")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="print the summary JSON instead of its path")] = False,
     trial_timeout: Annotated[float, typer.Option(min=1, help="seconds before a trial's worker counts as hung")] = 600,
@@ -89,7 +89,7 @@ def replay_command(
     if grasp_margin is None:
         grasp_margin = 0.0 if store.has_actions else OBSERVED_STATES_MARGIN
     spec = resolve_policy(f"replay:{store.url}")
-    mapping = run_mapping(spec, embodiment, mapping)
+    mapping = run_mapping(spec, embodiment, finger_map)
     out = out or Path("eval") / f"replay-{Path(store.url.rstrip('/')).name}-{embodiment}"
     settings = {
         "control_hz": control_hz,
@@ -98,7 +98,7 @@ def replay_command(
         "image_size": IMAGE_SIZE,
         "time_limit_s": None,
         "grasp_margin": grasp_margin,
-        "mapping": mapping,
+        "finger_map": mapping,
     }
     run = {
         "policy": spec.label,
@@ -124,8 +124,8 @@ def replay_command(
     )
     actions = "recorded commands" if store.has_actions else "next states"
     note(
-        f"replaying {len(plan)} episodes of {store.url} ({actions}) on {embodiment} ({mapping} mapping), grasp margin "
-        f"{grasp_margin:g} rad, {workers} worker(s) -> {out}",
+        f"replaying {len(plan)} episodes of {store.url} ({actions}) on {embodiment} (finger map {mapping}), "
+        f"grasp margin {grasp_margin:g} rad, {workers} worker(s) -> {out}",
         quiet=quiet,
     )
     outcome = evaluate(

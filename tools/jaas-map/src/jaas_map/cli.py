@@ -53,6 +53,14 @@ def convert_command(
     fps: Annotated[float | None, typer.Option(help="frames per second (overrides the files' own)")] = None,
     frame: Annotated[Frame, typer.Option(help="reference frame of positions")] = Frame.world,
     mapping: Annotated[str | None, typer.Option(help="LeRobot mapping file (with --from lerobot)")] = None,
+    finger_map: Annotated[
+        str | None,
+        typer.Option(
+            help="how a robot hand's joints map to the JAAS finger slots: fingertips (the canonical hand's pose "
+            "that puts its fingertips where the robot's are) or slots (the direct slot map) [fingertips for "
+            "dexh13, slots otherwise]"
+        ),
+    ] = None,
     mano_pose: Annotated[
         PoseSpace, typer.Option(help="MANO hand_pose relative to the flat hand or mean")
     ] = PoseSpace.flat,
@@ -103,6 +111,7 @@ def convert_command(
         fps=fps,
         frame=frame.value,
         mapping=mapping,
+        finger_map=finger_map,
         mano_pose=mano_pose.value,
         mano_model=mano_model,
         overwrite=overwrite,

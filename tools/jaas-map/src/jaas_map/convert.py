@@ -15,6 +15,7 @@ from advdex_common.embodiments import MappedHand, get_embodiment
 from advdex_common.errors import InputError
 from advdex_common.jaas import hand_slice
 from advdex_common.store import Episode, StoreWriter
+from advdex_retarget import mapped_embodiment, mapping_for
 from jaas_map import __version__
 from jaas_map.images import resize_images
 from jaas_map.readers.lerobot import LeRobotOptions, read_lerobot
@@ -38,6 +39,7 @@ class ConvertOptions:
     fps: float | None = None
     frame: str = "world"
     mapping: str | None = None  # LeRobot mapping file
+    finger_map: str | None = None  # fingertips | slots (advdex_retarget; None: the embodiment's default)
     mano_pose: str = "flat"  # flat | mean
     mano_model: str | None = None  # directory of the user's MANO model files (the subject's J0 from betas)
     overwrite: bool = False
@@ -114,7 +116,7 @@ def _read_native_units(paths: list[str], options: ConvertOptions):
         if options.source == "vitra":
             yield read_vitra(path)
         elif isinstance(embodiment, MappedHand):
-            yield read_native(path, embodiment)
+            yield read_native(path, mapped_embodiment(options.source, options.finger_map))
         else:
             yield read_mano(path, pose_space=options.mano_pose, mano_model=options.mano_model)
 
@@ -153,8 +155,25 @@ def to_episode(source: SourceEpisode, options: ConvertOptions, n_points: int | N
     )
 
 
+def finger_map(options: ConvertOptions) -> str:
+    """The finger map the conversion uses; InputError where the source cannot use the one asked for."""
+    if options.source == "lerobot":
+        if options.finger_map not in (None, "slots"):
+            raise InputError("--finger-map: a LeRobot data set maps by its mapping file's slots")
+        return "slots"
+    return mapping_for("mano" if options.source == "vitra" else options.source, options.finger_map)
+
+
+FINGER_MAP_NOTES = {
+    "fingertips": "the canonical hand's pose that puts its fingertips where the robot's are",
+    "slots": "the direct slot map",
+}
+
+
 def convert(inputs: list[str], out: str | None, options: ConvertOptions) -> str:
     """Convert every input into one store at ``out`` (default beside the first input); returns its path."""
+    fingers = finger_map(options)
+    note(f"jaas-map: finger map {fingers} ({FINGER_MAP_NOTES[fingers]})", quiet=options.quiet)
     paths = expand_inputs(inputs, options.source)
     out = out or default_out(paths[0])
     sources = read_sources(paths, options)
@@ -170,6 +189,7 @@ def convert(inputs: list[str], out: str | None, options: ConvertOptions) -> str:
         "version": __version__,
         "inputs": paths,
         "from": options.source,
+        "finger_map": fingers,
         "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
     }
     resampled = 0

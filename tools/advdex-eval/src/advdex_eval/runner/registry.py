@@ -89,7 +89,7 @@ def run_mapping(spec: PolicySpec, embodiment: str, requested: str | None) -> str
     from advdex_retarget import mapping_for
 
     if spec.mapping is not None and requested not in (None, spec.mapping):
-        raise InputError(f"--mapping {requested}: the policy {spec.label} plans in the {spec.mapping} mapping")
+        raise InputError(f"--finger-map {requested}: the policy {spec.label} plans in the {spec.mapping} finger map")
     return mapping_for(embodiment, spec.mapping or requested)
 
 
