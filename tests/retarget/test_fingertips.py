@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.spatial.transform import Rotation
 
 from advdex_common import jaas
 from advdex_common.embodiments import get_embodiment
@@ -25,11 +26,8 @@ TIPS = [KEYPOINT_NAMES.index(f"{f}_tip") for f in ("thumb", "index", "middle", "
 
 def robot_tips(native: np.ndarray) -> np.ndarray:
     """(N, 19) DexH13 native hands -> (N, 4, 3) world positions of thumb, index, middle and ring tips."""
-    rotation, position = SLOTS.wrist_in_canonical["right"]
     out = []
     for row in np.atleast_2d(native):
-        from scipy.spatial.transform import Rotation
-
         points = HAND.robot.points(row[6:])
         out.append(points @ Rotation.from_rotvec(row[3:6]).as_matrix().T + row[0:3])
     return np.stack(out)
@@ -72,23 +70,42 @@ def canonical_grip() -> np.ndarray:
     hand = np.zeros(jaas.HAND_DIM)
     hand[jaas.WRIST] = wrist_to_jaas(np.eye(3), np.zeros(3))
     for finger in ("index", "middle", "ring"):
-        for joint, angle in (("mcp", 0.9), ("pip", 0.9), ("dip", 0.6)):
+        for joint, angle in (("mcp", 0.4), ("pip", 0.6), ("dip", 0.4)):
             hand[jaas.HAND_SLOT_NAMES.index(f"{finger}.{joint}.z")] = angle
-    for slot, angle in (("thumb.cmc.z", 0.4), ("thumb.mcp.y", -0.5), ("thumb.ip.y", -0.4)):
+    for slot, angle in (("thumb.cmc.z", 0.3), ("thumb.mcp.y", -0.6), ("thumb.ip.y", -0.5)):
         hand[jaas.HAND_SLOT_NAMES.index(slot)] = angle
     return hand
 
 
-def test_the_dexh13_puts_its_fingertips_on_a_grip_s_canonical_fingertips():
+def mapped_targets(hand: np.ndarray) -> np.ndarray:
+    """Where docs/embodiments.md puts a canonical hand's fingertips on the DexH13 (its palm frame): each finger's
+    first joint plus the ratio of the rest lengths (first joint to tip) times the canonical tip from its first
+    joint, with the wrist frame of dexh13.yaml between the hands."""
+    rotation, xyz = SLOTS.wrist_in_canonical["right"]
+    rest = np.zeros(jaas.HAND_DIM)
+    rest[jaas.WRIST] = hand[jaas.WRIST]
+    points, flat = hand_keypoints(hand), hand_keypoints(rest)
+    first_joints = HAND.robot_base  # the links of index_0 ... thumb_0, at their origins whatever the angles
+    robot_rest = HAND.robot.points(np.zeros(13))
+    out = []
+    for k, finger in enumerate(("thumb", "index", "middle", "ring")):
+        base = KEYPOINT_NAMES.index(f"{finger}1")
+        scale = np.linalg.norm(robot_rest[k] - first_joints[k]) / np.linalg.norm(flat[TIPS[k]] - flat[base])
+        offset = (points[TIPS[k]] - points[base]) @ rotation  # canonical -> palm frame axes
+        out.append(first_joints[k] + scale * offset)
+    return np.stack(out)
+
+
+def test_the_dexh13_puts_its_fingertips_where_a_grip_s_canonical_fingertips_map():
     hand = canonical_grip()
     native, report = HAND.hand_from_jaas(hand[None], "right")
-    source = hand_keypoints(hand)[TIPS]
-    reached = robot_tips(native)[0]
-    assert np.linalg.norm(reached - source, axis=-1).max() < REACH_TOLERANCE
+    np.testing.assert_allclose(native[0, :6], SLOTS.hand_from_jaas(hand[None], "right")[0][0, :6], atol=1e-9)
+    reached = HAND.robot.points(native[0, 6:])
+    assert np.linalg.norm(reached - mapped_targets(hand), axis=-1).max() < REACH_TOLERANCE
     assert report.summary() == {}
     # the slot map misses them by centimetres: the fingers differ in size
     by_slots, _ = SLOTS.hand_from_jaas(hand[None], "right")
-    assert np.linalg.norm(robot_tips(by_slots)[0] - source, axis=-1).max() > 0.01
+    assert np.linalg.norm(HAND.robot.points(by_slots[0, 6:]) - mapped_targets(hand), axis=-1).max() > 0.01
 
 
 def test_an_unreachable_pose_gives_a_finite_nearest_pose_within_the_limits_and_is_counted():
