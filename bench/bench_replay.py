@@ -14,7 +14,7 @@ CPU. ``--seed`` picks other demonstrations (a margin is chosen on other seeds th
 
     uv run python bench/bench_replay.py [--tasks all] [-n 10] [--runs robots|human|all] [--margins auto,0,0.2]
                                         [--seed 0] [--workers 2] [--work bench/out/replay]
-                                        [--finger-map auto|fingertips|slots]
+                                        [--finger-map auto|fingertips|slots] [--on all|dexh13|gripper|mano]
 """
 
 from __future__ import annotations
@@ -103,12 +103,15 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0, help="seed of the demonstrations")
     parser.add_argument("--workers", type=int, default=2, help="worker processes of demos and replay")
     parser.add_argument("--finger-map", default="auto", choices=("auto", "fingertips", "slots"))
+    parser.add_argument("--on", default="all", help="replay only on this embodiment (dexh13, gripper, mano) [all]")
     args = parser.parse_args()
     args.work.mkdir(parents=True, exist_ok=True)
     os.environ.setdefault("MUJOCO_GL", "egl")
     for task in TASKS if args.tasks == "all" else args.tasks.split(","):
         for recorded, source, replayed in RUNS:
             if args.runs != "all" and (recorded == "mano") != (args.runs == "human"):
+                continue
+            if args.on not in ("all", replayed):
                 continue
             for margin in args.margins.split(","):
                 record = ceiling(args.work, task, recorded, source, replayed, margin, args, args.work / "log.txt")

@@ -32,7 +32,7 @@ class Settings:
     huber_delta: float = 0.005
     norm_delta: float = 0.0
     ftol_abs: float = 1e-8  # nlopt's stop: the loss changed less than this in a step
-    max_evaluations: int = 100  # nlopt's other stop, per frame: an unreachable target is not chased for long
+    max_evaluations: int = 40  # nlopt's other stop, per frame: an unreachable target is not chased for long
 
 
 class PointSolver:
