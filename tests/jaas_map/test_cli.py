@@ -38,26 +38,47 @@ def test_example_pipe_inspect(tmp_path, monkeypatch, fmt):
     assert summary["episodes"] == 2 and summary["frames"] == 30
     assert summary["image"] == [64, 64, 3] and summary["object_points"] == [256, 3]
     assert summary["tasks"] == {"toy_grasp": {"episodes": 2, "frames": 30}}
-    expected = {"mano": 1.0, "dexh13": 25 / 54, "gripper": 11 / 54}[fmt]
+    expected = {"mano": 1.0, "dexh13": 45 / 54, "gripper": 11 / 54}[fmt]  # dexh13: the wrist, four fingers
     right = [summary["mask_coverage"][n] for n in jaas.SLOT_NAMES[:54]]
     assert np.mean(right) == pytest.approx(expected)
     assert (tmp_path / "ex" / f"{fmt}_000.jaas.zarr").is_dir()  # default: beside the first input
 
 
-def test_store_contents_match_the_mapping(tmp_path):
-    from advdex_common.embodiments import get_embodiment
+@pytest.mark.parametrize("finger_map", [None, "fingertips", "slots"])
+def test_store_contents_match_the_mapping(tmp_path, finger_map):
+    from advdex_retarget import mapped_embodiment
 
     paths = jaas_map("example", "dexh13", "--out", tmp_path / "ex", "-n", "1", "--frames", "10").split()
-    out = jaas_map(
-        "--from", "dexh13", paths[0], "--domain", "dexh13_teleop", "--task", "t", "--instruction", "do it", "--fps", "5"
-    ).strip()
-    store = open_store(out)
+    options = [] if finger_map is None else ["--finger-map", finger_map]
+    result = invoke(
+        main,
+        *("--from", "dexh13", paths[0], "--domain", "dexh13_teleop", "--task", "t", "--instruction", "do it"),
+        *("--fps", "5", *options),
+    )
+    assert result.code == 0, result.stderr
+    used = finger_map or "fingertips"  # the DexH13's default
+    assert f"jaas-map: finger map {used} (" in result.stderr
+    store = open_store(result.stdout.strip())
+    assert store.attrs["provenance"]["finger_map"] == used
     qpos = np.load(paths[0])["qpos"]
-    expected, mask = get_embodiment("dexh13").to_jaas(np.concatenate([qpos, np.zeros_like(qpos)], 1), ("right",))
+    hand = mapped_embodiment("dexh13", used)
+    expected, mask = hand.to_jaas(np.concatenate([qpos, np.zeros_like(qpos)], 1), ("right",))
     np.testing.assert_allclose(store.load("jaas"), expected, atol=1e-6)
     assert (store.load("jaas_mask") == mask).all()
     assert store.domains == ["dexh13_teleop"] and store.tasks == ["t"] and store.instructions == ["do it"]
     assert store.fps == 5
+
+
+def test_mano_says_its_joints_map_slot_for_slot_and_a_gripper_refuses_the_fingertip_map(tmp_path):
+    examples = jaas_map("example", "mano", "--out", tmp_path / "m", "-n", "1", "--frames", "8")
+    result = invoke(main, "--from", "mano", "--out", tmp_path / "m.zarr", stdin=examples)
+    assert result.code == 0 and "jaas-map: finger map slots (" in result.stderr
+    assert open_store(str(tmp_path / "m.zarr")).attrs["provenance"]["finger_map"] == "slots"
+    examples = jaas_map("example", "gripper", "--out", tmp_path / "g", "-n", "1", "--frames", "8")
+    result = invoke(
+        main, "--from", "gripper", "--finger-map", "fingertips", "--out", tmp_path / "g.zarr", stdin=examples
+    )
+    assert result.one_line_error and "fingertip mapping needs a robot hand" in result.stderr
 
 
 def test_validate_and_merge(tmp_path, monkeypatch):
