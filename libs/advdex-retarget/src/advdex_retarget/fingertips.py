@@ -85,6 +85,7 @@ class FingertipHand(Embodiment):
     def __init__(self, slots: MappedHand, tree: KinematicTree, pairs: tuple[tuple[str, str], ...]):
         self.slots = slots
         self.name, self.native_names, self.joint_names = slots.name, slots.native_names, slots.joint_names
+        self.lower, self.upper = slots.lower, slots.upper  # the same joints, the same limits
         self.pairs = pairs
         self.rotation, self.xyz = slots.wrist_in_canonical["right"]  # the robot's root frame in the canonical one
         fingers = [f for f in jaas.FINGERS if any(h.startswith(f) for h, _ in pairs)]
