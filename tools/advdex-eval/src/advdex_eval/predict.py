@@ -221,10 +221,13 @@ def predict_store(
             overwrite=overwrite,
         )
         n_episodes = store.n_episodes
+        # the finger map the store's JAAS was made with (jaas-map records it): the predictions mean the same
+        finger_map = store.attrs.get("provenance", {}).get("finger_map")
     return {
         "out": out,
         "source_store": source,
         "checkpoint": checkpoint,
+        "finger_map": finger_map,
         "n_samples": m,
         "n_episodes": n_episodes,
         "every": every,
