@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from advdex_common.embodiments import get_embodiment
 from advdex_common.errors import InputError
 from advdex_common.store import open_store
+from advdex_retarget import mapped_embodiment
 from jaas_map.convert import ConvertOptions, convert
 from jaas_map.examples import example_episode
 
@@ -24,7 +24,8 @@ def test_the_commands_become_jaas_actions(tmp_path):
     command[:, 6:] += 0.05  # squeezing past where the joints stopped
     write_episode(tmp_path / "a.npz", action=command)
     store = open_store(convert([str(tmp_path / "a.npz")], str(tmp_path / "a.zarr"), ConvertOptions("dexh13")))
-    expected, mask = get_embodiment("dexh13").to_jaas(np.concatenate([command, np.zeros_like(command)], 1), ("right",))
+    hand = mapped_embodiment("dexh13")  # the DexH13's default finger map, as jaas-map converts
+    expected, mask = hand.to_jaas(np.concatenate([command, np.zeros_like(command)], 1), ("right",))
     action, action_mask = store.actions()
     np.testing.assert_allclose(action, expected, atol=1e-6)
     assert (action_mask == mask).all() and (action != store.load("jaas")).any()

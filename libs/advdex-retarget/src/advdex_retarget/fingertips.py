@@ -1,15 +1,16 @@
 """A robot hand whose JAAS finger slots are the canonical hand's pose that puts its fingertips where the robot's
-are (docs/embodiments.md, "Fingertip mapping"):
+are (docs/embodiments.md, "One meaning of JAAS: the fingertip mapping"):
 
-- to JAAS: robot joints -> the robot's keypoints (forward kinematics) -> the canonical hand's joints that reach
+- to JAAS: robot joints -> the robot's fingertips (forward kinematics) -> the canonical hand's joints that reach
   them (the slot map's pose as the start);
-- from JAAS: the canonical hand's keypoints -> the robot's joints that reach them, within their limits (the slot
-  map's joints as the start).
+- from JAAS: the canonical hand's fingertips -> the robot's joints that reach them, within their limits (the slot
+  map's joints as the start), the wrist moved a little where the fingers alone cannot.
 
 Both ways solve with dex-retargeting's position optimiser (``solver.PointSolver``), frame after frame, each frame
-starting where the last one ended. The wrist is the slot map's (the mapping file's wrist frame). A target the
-robot cannot reach gives its nearest pose; the frames farther than REACH_TOLERANCE from a target are counted in
-the report (entry "unreachable", its largest distance in metres), never clipped silently.
+starting where the last one ended; fingertips are scaled about each finger's first joint by the ratio of the two
+fingers' lengths. A target the robot cannot reach gives its nearest pose; the frames left farther than
+REACH_TOLERANCE from a target are counted in the report (entry "unreachable", with the largest distance in
+metres), never clipped silently.
 """
 
 from __future__ import annotations
@@ -61,14 +62,12 @@ def with_floating_wrist(tree: KinematicTree) -> KinematicTree:
     return dataclasses.replace(tree, links=links + tree.links, joints=joints + tree.joints)
 
 
-def _ancestors(tree: KinematicTree, link: str) -> list[str]:
-    """The joints from the root to ``link``, root first."""
+def _finger_base(tree: KinematicTree, link: str) -> str:
+    """The link that the first joint from the root toward ``link`` moves: its finger's base."""
     by_child = {j.child: j for j in tree.joints}
-    path = []
-    while link in by_child:
-        path.insert(0, by_child[link])
+    while by_child[link].parent != tree.root:
         link = by_child[link].parent
-    return [j.name for j in path]
+    return link
 
 
 class FingertipHand(Embodiment):
@@ -104,7 +103,7 @@ class FingertipHand(Embodiment):
         # per pair: its finger's base in both hands (the robot's root frame) and the scale between the fingers
         rest = hand_keypoints(np.concatenate([_WRIST_AT_ORIGIN, np.zeros(45)]))
         robot_rest = self.robot.points(np.zeros(len(self.joint_names)))
-        bases = [tree.joint(_ancestors(tree, link)[0]).child for link in links]
+        bases = [_finger_base(tree, link) for link in links]
         self.robot_base = PointSolver(tree, tuple(bases)).points(np.zeros(len(self.joint_names)))
         human_bases = [KEYPOINT_NAMES.index(h.rstrip("0123456789").removesuffix("_tip") + "1") for h, _ in pairs]
         self.human_base = self._in_robot(rest[human_bases])
