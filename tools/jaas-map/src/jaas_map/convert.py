@@ -173,7 +173,6 @@ FINGER_MAP_NOTES = {
 def convert(inputs: list[str], out: str | None, options: ConvertOptions) -> str:
     """Convert every input into one store at ``out`` (default beside the first input); returns its path."""
     fingers = finger_map(options)
-    note(f"jaas-map: finger map {fingers} ({FINGER_MAP_NOTES[fingers]})", quiet=options.quiet)
     paths = expand_inputs(inputs, options.source)
     out = out or default_out(paths[0])
     sources = read_sources(paths, options)
@@ -215,6 +214,7 @@ def convert(inputs: list[str], out: str | None, options: ConvertOptions) -> str:
             writer.add(episode)
             for text in source.notes:
                 writer.add_note(text)
+    note(f"jaas-map: finger map {fingers} ({FINGER_MAP_NOTES[fingers]})", quiet=options.quiet)  # once it worked
     for text in writer.notes:
         note(f"jaas-map: {text}", quiet=options.quiet)
     if resampled:
