@@ -6,7 +6,7 @@ observed states, on the simulated human hand and on the DexH13 (the JAAS transfe
 margins of ``--margins`` (``auto``: replay's default, the margin for next states and none for commands;
 docs/advdex-eval.md, "Grasp margin"). ``--finger-map`` picks how JAAS maps to and from the robot hands
 (``fingertips`` or ``slots``; ``auto``: each tool's default, fingertips on the DexH13: docs/embodiments.md,
-"Fingertip mapping").
+"One meaning of JAAS").
 
 Every stage is a file under ``--work``, skipped when it exists (a killed run resumes). Prints one JSON line per
 (task, recorded on, replayed on, margin). About 15 minutes for the 9 tasks with N = 10 on this project's 2-core

@@ -1,4 +1,4 @@
-"""Speed of the fingertip mapping (docs/embodiments.md, "Fingertip mapping"), on one thread:
+"""Speed of the fingertip mapping (docs/embodiments.md, "One meaning of JAAS"), on one thread:
 
 - ``episode``: a human demonstration's JAAS hand poses -> DexH13 joints, 200 frames, in one call (target <= 0.5 s);
 - ``step``: the same frames in chunks of ``--replan`` (8) as ``trials`` and ``replay`` execute them, per control

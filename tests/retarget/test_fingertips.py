@@ -1,7 +1,7 @@
 """The fingertip mapping of the DexH13 (advdex_retarget): the round trip DexH13 -> JAAS -> DexH13 keeps the
 fingertips, a canonical pose's fingertips are where the DexH13 puts its own, an unreachable pose gives a finite
 nearest pose and is counted, and the default and slot maps are chosen as documented (docs/embodiments.md,
-"Fingertip mapping")."""
+"One meaning of JAAS")."""
 
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ from advdex_retarget import REACH_TOLERANCE, UNREACHABLE, mapped_embodiment, map
 
 HAND = mapped_embodiment("dexh13")
 SLOTS = get_embodiment("dexh13")
-ROUND_TRIP_TOLERANCE = 0.003  # m, every fingertip (docs/embodiments.md, "Fingertip mapping")
+ROUND_TRIP_TOLERANCE = 0.003  # m, every fingertip (docs/embodiments.md, "One meaning of JAAS")
 TIPS = [KEYPOINT_NAMES.index(f"{f}_tip") for f in ("thumb", "index", "middle", "ring")]
 
 

@@ -1,7 +1,7 @@
 """How each embodiment's native vectors map into JAAS and out of it: the direct slot map of its mapping file
 (``slots``), or, for a robot hand with a kinematic description, through fingertips (``fingertips``: the canonical
 hand's pose that puts its fingertips where the robot's are, both ways; dex-retargeting's optimiser). The default
-per embodiment and the figures behind it: docs/embodiments.md, "Fingertip mapping"."""
+per embodiment and the figures behind it: docs/embodiments.md, "One meaning of JAAS"."""
 
 from __future__ import annotations
 

@@ -26,7 +26,7 @@ class Settings:
     """The optimiser's loss: a Huber loss over the points' distances (``huber_delta`` m: quadratic below it) plus
     ``norm_delta`` times the squared step from the frame's starting pose (which keeps redundant joints where they
     start). dex-retargeting's defaults are 0.02, 4e-3 and 1e-5 (and no limit on evaluations); these were measured better
-    (docs/embodiments.md, "Fingertip mapping"): its regulariser enters the gradient but not the loss, which
+    (docs/embodiments.md, "One meaning of JAAS"): its regulariser enters the gradient but not the loss, which
     stalls SLSQP."""
 
     huber_delta: float = 0.005

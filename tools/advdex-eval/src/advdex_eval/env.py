@@ -72,7 +72,7 @@ class TaskEnv:
     the command given.
 
     ``mapping`` (fingertips | slots; None: the embodiment's default, advdex_retarget) is how JAAS vectors map to
-    the hand and back: ``embodiment`` converts them (docs/embodiments.md, "Fingertip mapping")."""
+    the hand and back: ``embodiment`` converts them (docs/embodiments.md, "One meaning of JAAS")."""
 
     def __init__(
         self,
