@@ -60,6 +60,9 @@ def report(summary: dict, path: Path, *, as_json: bool, markdown: Path | None, q
     if not quiet:
         console = stderr if stderr.is_terminal else Console(stderr=True, width=160)
         console.print(rich_table(summary))
+    unreachable = summary["overall"].get("unreachable_frames")
+    if unreachable:  # the fingertip map ran its nearest pose instead (docs/embodiments.md, "One meaning of JAAS")
+        note(f"{unreachable} executed frames the hand could not reach within 5 mm of the fingertips", quiet=quiet)
     if as_json:
         print(json.dumps(summary), flush=True)
     else:
