@@ -62,7 +62,10 @@ def report(summary: dict, path: Path, *, as_json: bool, markdown: Path | None, q
         console.print(rich_table(summary))
     unreachable = summary["overall"].get("unreachable_frames")
     if unreachable:  # the fingertip map ran its nearest pose instead (docs/embodiments.md, "One meaning of JAAS")
-        note(f"{unreachable} executed frames the hand could not reach within 5 mm of the fingertips", quiet=quiet)
+        from advdex_retarget import REACH_TOLERANCE
+
+        reach = f"{REACH_TOLERANCE * 1000:g} mm"
+        note(f"{unreachable} executed frames the hand could not reach within {reach} of the fingertips", quiet=quiet)
     if as_json:
         print(json.dumps(summary), flush=True)
     else:
