@@ -103,10 +103,10 @@ def check_results_marked_interrupted(out: Path) -> None:
 
 
 def check_demos_marked_interrupted(out: Path) -> None:
-    """demos: demos.json says interrupted, lists only files that exist, and the staging directory is gone."""
+    """demos: demos.json says interrupted, lists only files that exist, and the partial run stays for --resume."""
     summary = json.loads((out / "demos.json").read_text())
     assert summary["interrupted"] and all((out / name).is_file() for name in summary["files"])
-    assert not list(out.glob(".demos.tmp-*"))
+    assert (out / ".demos.partial" / "run.json").is_file()
 
 
 def check_checkpoint_complete(out: Path) -> None:
@@ -215,4 +215,5 @@ def test_a_background_command_interrupted_exits_130_and_leaves_no_worker_nor_hal
     assert "interrupted" in result.stderr.splitlines()[-1], result.stderr
     assert len(result.workers) >= n_workers and not result.left, f"workers still alive: {result.left}"
     check_output(tmp_path / "out")
-    assert not hidden_files(tmp_path, tmp_path / "out"), hidden_files(tmp_path, tmp_path / "out")
+    left = [p for p in hidden_files(tmp_path, tmp_path / "out") if p.name != ".demos.partial"]  # kept for --resume
+    assert not left, left

@@ -6,15 +6,15 @@ Episode k of a task has the seed SeedSequence([seed, crc32(task), k % 4, k // 4,
 k % 4 (protocol-style, but its own stream: demonstrations never replay the evaluation trials of the same seed);
 the embodiment and the labels are not in it, so one seed gives the same scenes to every hand. Episodes are tried
 in order until N succeed (or ``max_attempts``); the files kept are the first N successes in episode order,
-whatever the number of workers. The workers write into a hidden staging directory; the kept files are renamed
-into ``--out`` at the end, so a killed run leaves nothing half-written there.
+whatever the number of workers. The workers write into the hidden partial run (``demo_journal``), which journals
+every finished episode; the kept files are renamed into ``--out`` at the end, so a killed run leaves nothing
+half-written there, and ``--resume`` continues it from its journal.
 """
 
 from __future__ import annotations
 
 import json
 import os
-import shutil
 import time
 import zlib
 from dataclasses import dataclass
@@ -24,8 +24,9 @@ import numpy as np
 
 from advdex_common.cli import note
 from advdex_common.errors import InputError
-from advdex_common.files import check_new, temporary_name, write_json
+from advdex_common.files import check_new, write_json
 from advdex_common.signals import interrupt_on_signals
+from advdex_eval.demo_journal import Journal
 from advdex_eval.demo_recorder import DEMO_STREAM, RecordSettings, file_name
 from advdex_eval.demos import DOMAINS, VIDEO_DOMAIN, check_request
 
@@ -83,6 +84,7 @@ def record_demos(
     time_limit_s: float | None = None,
     trial_timeout: float = 600.0,
     overwrite: bool = False,
+    resume: bool = False,
     quiet: bool = False,
 ) -> DemoOutcome:
     """Run the episodes and write the demonstrations into ``out`` (docs/advdex-eval.md, "Demonstrations")."""
@@ -101,64 +103,7 @@ def record_demos(
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise InputError(f"--out {out} is a file; expected a directory")
-    check_new(out / SUMMARY, overwrite)
-    for k in range(attempts):  # a killed run's files (it wrote no summary) are not replaced silently
-        check_new(out / file_name(task, k), overwrite)
     domain = VIDEO_DOMAIN if labels == "video" else DOMAINS[sim]
-    trials = [Trial(k, k, episode_spec(task, seed, k, variant)) for k in range(attempts)]
-    created = not out.exists()
-    out.mkdir(parents=True, exist_ok=True)
-    staging = out / temporary_name("demos")
-    staging.mkdir()
-    settings = RecordSettings(str(staging), labels, domain, keep_failures, seed)
-    env_target = "advdex_eval.demo_recorder:video_env" if labels == "video" else WorkerConfig.env_target
-    config = WorkerConfig(
-        spec,
-        PolicyContext(sim, (task,), control_hz, seed),
-        embodiment=sim,
-        variant=variant,
-        image_size=image_size,
-        control_hz=control_hz,
-        physics_hz=PHYSICS_HZ,
-        replan=replan,
-        time_limit_s=time_limit_s,
-        threads=worker_threads(max(1, workers)),
-        perturb=Perturbation(perturb),
-        env_target=env_target,
-        watch="advdex_eval.demo_recorder:Recorder",
-        watch_argument=settings,
-    )
-    note(
-        f"demos: {n} {task} demonstrations ({embodiment}, {variant}, {labels} labels) by {spec.label}, up to "
-        f"{attempts} episodes on {workers or 'no'} worker(s) -> {out}",
-        quiet=quiet,
-    )
-    start, records, interrupted = time.perf_counter(), {}, False
-    try:
-        with interrupt_on_signals():
-            stream = run_local(trials, config) if workers == 0 else run_pool(trials, config, workers, trial_timeout)
-            try:
-                for record in stream:
-                    records[record["index"]] = record
-                    _progress(record, records, n, quiet)
-                    if kept_prefix(records, n)[1]:
-                        break
-            finally:
-                stream.close()
-        done, complete = kept_prefix(records, n)
-    except KeyboardInterrupt:
-        interrupted = True
-        done, complete = kept_prefix(records, n)
-    except BaseException:
-        shutil.rmtree(staging, ignore_errors=True)
-        if created and not any(out.iterdir()):
-            out.rmdir()
-        raise
-    try:
-        kept = [records[k] for k in range(done)]
-        files = _publish(kept, staging, out, overwrite)
-    finally:
-        shutil.rmtree(staging, ignore_errors=True)
     run = {
         "embodiment": embodiment,
         "sim_embodiment": sim,
@@ -179,9 +124,83 @@ def record_demos(
             "perturb": perturb,
         },
     }
+    _check_previous(out, task, attempts, overwrite, resume)
+    journal = Journal.open(out, {**run, "keep_failures": keep_failures}, resume, overwrite)
+    staging = journal.folder
+    settings = RecordSettings(str(staging), labels, domain, keep_failures, seed)
+    env_target = "advdex_eval.demo_recorder:video_env" if labels == "video" else WorkerConfig.env_target
+    config = WorkerConfig(
+        spec,
+        PolicyContext(sim, (task,), control_hz, seed),
+        embodiment=sim,
+        variant=variant,
+        image_size=image_size,
+        control_hz=control_hz,
+        physics_hz=PHYSICS_HZ,
+        replan=replan,
+        time_limit_s=time_limit_s,
+        threads=worker_threads(max(1, workers)),
+        perturb=Perturbation(perturb),
+        env_target=env_target,
+        watch="advdex_eval.demo_recorder:Recorder",
+        watch_argument=settings,
+    )
+    records = dict(journal.records)
+    resumed = len(records)
+    trials = [Trial(k, k, episode_spec(task, seed, k, variant)) for k in range(attempts) if k not in records]
+    note(
+        f"demos: {n} {task} demonstrations ({embodiment}, {variant}, {labels} labels) by {spec.label}, up to "
+        f"{attempts} episodes on {workers or 'no'} worker(s) -> {out}"
+        + (f"; {resumed} episodes of the killed run kept (--resume)" if resume else ""),
+        quiet=quiet,
+    )
+    start, interrupted = time.perf_counter(), False
+    try:
+        with interrupt_on_signals():
+            if not kept_prefix(records, n)[1] and trials:
+                stream = run_local(trials, config) if workers == 0 else run_pool(trials, config, workers, trial_timeout)
+                try:
+                    for record in stream:
+                        journal.append(record)
+                        records[record["index"]] = record
+                        _progress(record, records, n, quiet)
+                        if kept_prefix(records, n)[1]:
+                            break
+                finally:
+                    stream.close()
+        done, complete = kept_prefix(records, n)
+    except KeyboardInterrupt:
+        interrupted = True
+        done, complete = kept_prefix(records, n)
+    except BaseException:
+        journal.close()  # the finished episodes stay in the partial run, for --resume
+        raise
+    kept = [records[k] for k in range(done)]
+    files = _publish(kept, staging, out, overwrite)
     summary = _summary(run, kept, n, attempts, complete, interrupted, round(time.perf_counter() - start, 2))
+    summary["resumed_episodes"] = resumed
     write_json(out / SUMMARY, summary)
+    if interrupted:
+        journal.close()
+    else:
+        journal.remove()
     return DemoOutcome(summary, files, complete, interrupted)
+
+
+def _check_previous(out: Path, task: str, attempts: int, overwrite: bool, resume: bool) -> None:
+    """A finished run's summary or files in ``out`` are not replaced silently (a killed run wrote no summary;
+    an interrupted one's, ``complete`` false, is what ``--resume`` continues)."""
+    if resume and (out / SUMMARY).is_file():
+        try:
+            finished = json.loads((out / SUMMARY).read_text()).get("complete", False)
+        except (OSError, ValueError, AttributeError):
+            finished = False
+        if finished and not overwrite:
+            raise InputError(f"--resume: the run in {out} is complete ({SUMMARY}); nothing to resume")
+        return
+    check_new(out / SUMMARY, overwrite)
+    for k in range(attempts):
+        check_new(out / file_name(task, k), overwrite)
 
 
 def _progress(record: dict, records: dict, n: int, quiet: bool) -> None:
@@ -194,21 +213,23 @@ def _progress(record: dict, records: dict, n: int, quiet: bool) -> None:
 
 
 def _publish(kept: list[dict], staging: Path, out: Path, overwrite: bool) -> list[Path]:
-    """Move the kept episodes' files from the staging directory into ``out`` (renames), and with ``overwrite``
-    remove the files of the run it replaces that this one does not write; returns the demonstrations' paths."""
+    """Move the kept episodes' files from the staging directory into ``out`` (renames; a file an interrupted run
+    published already is there), and with ``overwrite`` remove the files of the run it replaces that this one
+    does not write; returns the demonstrations' paths."""
     moves = [r["file"] for r in kept if r.get("file")]
-    for name in moves:
+    pending = [name for name in moves if (staging / name).is_file()]
+    for name in pending:
         check_new(out / name, overwrite)
     if overwrite:
         for name in set(_previous_files(out)) - set(moves):
             (out / name).unlink(missing_ok=True)
-    demos = []
-    for name in moves:
+    for name in pending:
         (out / name).parent.mkdir(parents=True, exist_ok=True)
         os.replace(staging / name, out / name)
-        if "/" not in name:
-            demos.append(out / name)
-    return demos
+    missing = [name for name in moves if not (out / name).is_file()]
+    if missing:
+        raise RuntimeError(f"the demonstrations {', '.join(missing[:3])} are in neither {staging} nor {out}")
+    return [out / name for name in moves if "/" not in name]
 
 
 def _previous_files(out: Path) -> list[str]:

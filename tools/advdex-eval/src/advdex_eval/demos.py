@@ -123,6 +123,9 @@ def demos_command(
         float | None, typer.Option(min=0.01, hidden=True, help="shorten the task's limit (tests)")
     ] = None,
     overwrite: Annotated[bool, typer.Option(help="replace an existing run in --out")] = False,
+    resume: Annotated[
+        bool, typer.Option(help="continue a killed or interrupted run in --out from its finished episodes")
+    ] = False,
     quiet: Annotated[bool, typer.Option(help="no progress on stderr")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="print the summary JSON instead of the files' paths")] = False,
 ) -> None:
@@ -151,12 +154,13 @@ def demos_command(
         time_limit_s=time_limit,
         trial_timeout=trial_timeout,
         overwrite=overwrite,
+        resume=resume,
         quiet=quiet,
     )
     summary = outcome.summary
     note(f"{summary_line(summary)} -> {out}", quiet=quiet)
     if outcome.interrupted:
-        note(f"interrupted: {summary['n_success']} demonstrations written to {out}")
+        note(f"interrupted: {summary['n_success']} demonstrations written to {out}; --resume continues the run")
         raise typer.Exit(EXIT_INTERRUPTED)
     if as_json:
         print(json.dumps(summary), flush=True)
