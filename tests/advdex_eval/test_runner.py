@@ -21,6 +21,7 @@ import pytest
 
 from advdex_common import jaas, threads
 from advdex_common.errors import InputError
+from advdex_eval.object_speed import IMPLAUSIBLE_SPEED
 from advdex_eval.runner.execute import checked_action, run_trial
 from advdex_eval.runner.perturb import Perturbation
 from advdex_eval.runner.plan import Trial, build_plan, parse_shard, select_tasks, shard
@@ -77,6 +78,20 @@ class PointClipping(NamedTuple):
 POINT_SPEED = 0.5  # m/s
 
 
+class PointSpeed:
+    """The fake's object_speed (advdex_eval.object_speed): the point's fastest step."""
+
+    def __init__(self):
+        self.top = 0.0
+
+    def fields(self) -> dict:
+        return {
+            "object_speed_max": round(self.top, 3),
+            "object_speed_body": "point",
+            "implausible_speed": self.top > IMPLAUSIBLE_SPEED,
+        }
+
+
 class FakeEnv:
     """A point at the origin that must come within 2 cm of a goal drawn from the trial's seed, in 1 s."""
 
@@ -95,7 +110,7 @@ class FakeEnv:
         self.embodiment, self.time_limit_s = FakeEmbodiment(), 1.0
 
     def reset(self, spec):
-        self.spec, self.t, self.pos = spec, 0.0, np.zeros(3)
+        self.spec, self.t, self.pos, self.object_speed = spec, 0.0, np.zeros(3), PointSpeed()
         offset = 0.0 if self.task == "reach_a" else 0.05
         self.info = {"goal": np.random.default_rng(spec.seed).uniform(-0.1, 0.1, 3) + offset}
         return self.observation()
@@ -104,6 +119,7 @@ class FakeEnv:
         assert native.shape == (3,)
         self.command = np.asarray(native if label is None else label, float)
         self.clipping = PointClipping(float(np.linalg.norm(native - self.pos)) / self.dt / POINT_SPEED)
+        self.object_speed.top = max(self.object_speed.top, self.clipping.speed * POINT_SPEED)
         self.pos, self.t = np.asarray(native, float), self.t + self.dt
         return self.observation()
 

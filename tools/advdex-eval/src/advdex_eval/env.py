@@ -19,6 +19,7 @@ import numpy as np
 
 from advdex_common.embodiments import get_embodiment
 from advdex_common.errors import InputError
+from advdex_eval.object_speed import ObjectSpeed
 from advdex_eval.sim import EMBODIMENTS, PHYSICS_HZ, HandModel, substeps
 from advdex_eval.sim.grasp_margin import GraspMargin
 from advdex_eval.sim.render import OffscreenRenderer
@@ -61,7 +62,9 @@ class TaskEnv:
     renders camera "main" (``image_size`` square; no image when ``render`` is False). Attributes after a reset:
     ``model``, ``data``, ``hand`` (HandModel), ``info`` (the reset's privileged dict), ``instruction``, ``spec``,
     ``camera_shift`` (the camera's offset from its nominal pose: dx, dy, dz m, dyaw, dpitch degrees), ``clipping``
-    (the last step's ``sim.limits.Clipping``: how far its command asked past the arm's and fingers' limits).
+    (the last step's ``sim.limits.Clipping``: how far its command asked past the arm's and fingers' limits),
+    ``object_speed`` (``advdex_eval.object_speed.ObjectSpeed``: the objects' largest speed beyond falling since the
+    reset, sampled at every target update).
 
     ``camera_jitter=(position_sd_m, angle_sd_deg)`` moves camera "main" at every reset by a draw from the spec's
     seed (its own stream: the scene is the same as without): dx, dy, dz ~ N(0, position_sd), dyaw, dpitch ~ N(0,
@@ -121,6 +124,7 @@ class TaskEnv:
             self.model.opt.timestep = self.timestep
             self.hand = HandModel(self.model, self.embodiment_name, "right", HAND_PREFIX)
             self.margin = GraspMargin(self.model, self.hand, self.grasp_margin) if self.grasp_margin else None
+            self.object_speed = ObjectSpeed(self.model, self.hand.root)
             self._xml = xml
         if self.rendering and self._renderer is None:
             self._renderer = OffscreenRenderer(self.model, self.image_size, self.shadows)
@@ -130,6 +134,7 @@ class TaskEnv:
         if self.camera_jitter is not None:
             self._jitter_camera(spec.seed)
         self.info = self.task.reset(self.model, self.data, rng, spec.region)
+        self.object_speed.reset(self.data)
         self.command: np.ndarray | None = None  # the last native command of step(); none since the reset
         self.instruction = self.task.instruction(self.info)
         return self.observation()
@@ -150,7 +155,9 @@ class TaskEnv:
         perturbed on purpose (runner.perturb)."""
         # what the hand was told, or what its supervisor meant (demos record it as the action)
         self.command = np.array(native if label is None else label, np.float64)
-        self.clipping = self.hand.drive(self.model, self.data, native, self.substeps, self.margin)
+        self.clipping = self.hand.drive(
+            self.model, self.data, native, self.substeps, self.margin, watch=self.object_speed
+        )
         self.task.update(self.model, self.data, self.info)
         return self.observation()
 

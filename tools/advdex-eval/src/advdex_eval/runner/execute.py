@@ -49,6 +49,9 @@ def error_record(trial: Trial, reason: str, wall_s: float | None = None) -> dict
         "clipped_steps": None,
         "clipped_by": None,
         "limit_ratio_max": None,
+        "object_speed_max": None,
+        "object_speed_body": None,
+        "implausible_speed": None,
     }
 
 
@@ -95,7 +98,8 @@ def run_trial(
     """Run one trial on ``env`` (a TaskEnv); ``time_limit_s`` shortens the task's limit; ``watch(env)`` is called
     after the reset and after every control step (to record a video); ``perturb`` executes the policy's commands
     with a drifting offset while ``env.command`` keeps the policy's own (``runner.perturb``). Returns the trial's
-    record, with how often the arm's and fingers' limits clipped a command (``env.clipping`` after each step)."""
+    record, with how often the arm's and fingers' limits clipped a command (``env.clipping`` after each step) and
+    the objects' largest speed beyond falling (``env.object_speed``)."""
     start = time.perf_counter()
     spec = trial.spec
     observation = env.reset(spec)
@@ -139,4 +143,5 @@ def run_trial(
         "reason": None if success else reason,
         "wall_s": round(time.perf_counter() - start, 3),
         **clip_fields(clippings),
+        **env.object_speed.fields(),
     }

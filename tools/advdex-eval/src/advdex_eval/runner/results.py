@@ -54,6 +54,12 @@ def clip_counts(records: list[dict]) -> dict:
     }
 
 
+def speed_counts(records: list[dict]) -> dict:
+    """The trials in which an object moved faster than falling and the arm explain (``object_speed``): a
+    simulation artefact to look at, not a policy's doing."""
+    return {"n_implausible_speed": sum(bool(r.get("implausible_speed")) for r in records)}
+
+
 def summarize(
     records: list[dict],
     run: dict,
@@ -77,8 +83,8 @@ def summarize(
         "n_done": len(records),
         "complete": len(records) == n_planned,
         "interrupted": interrupted,
-        "tasks": {t: {**rate(rs), **clip_counts(rs)} for t, rs in by_task.items()},
-        "overall": {**rate(records), **clip_counts(records), "n_tasks": len(tasks)},
+        "tasks": {t: {**rate(rs), **clip_counts(rs), **speed_counts(rs)} for t, rs in by_task.items()},
+        "overall": {**rate(records), **clip_counts(records), **speed_counts(records), "n_tasks": len(tasks)},
         "trials_file": TRIALS,
         "wall_s": wall_s,
     }

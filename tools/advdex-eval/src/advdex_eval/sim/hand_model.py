@@ -13,8 +13,9 @@ from advdex_common.embodiments import get_embodiment
 from advdex_common.embodiments.base import jaas_to_wrist, native_to_pose, wrist_to_jaas
 from advdex_common.errors import InputError
 from advdex_eval.sim.limits import PANDA, Clipping, MotionLimits, Targets
-from advdex_eval.sim.mjcf import WRIST_JOINT, WRIST_TARGET
+from advdex_eval.sim.mjcf import WRIST_JOINT, WRIST_TARGET, WRIST_WELD
 from advdex_eval.sim.trees import hand_description
+from advdex_eval.sim.wrist_force import WristForceLimit
 
 # Hand target updates per control step (drive): the wrist target and finger set-points move from the last command
 # to the new one in this many even steps (100 Hz at 10 Hz control). Set all at once, the 10 Hz command jerked the
@@ -72,6 +73,9 @@ class HandModel:
         self.passive_ratio = np.array([j.coupling.ratio for j in passive])
         self.passive_offset = np.array([j.coupling.offset for j in passive])
         self.dofs = np.flatnonzero(model.body_rootid[model.dof_bodyid] == self.root)  # free joint + fingers
+        # the arm pushes no harder than a real one (sim.wrist_force): the weld alone would push through anything
+        weld = find(mujoco.mjtObj.mjOBJ_EQUALITY, WRIST_WELD)
+        self.wrist_force = WristForceLimit(weld, self.root, self.mocap, float(model.body_subtreemass[self.root]))
 
     def _split(self, native) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """native -> (wrist rotation (3, 3), wrist position (3,), joint values in model order)."""
@@ -118,12 +122,15 @@ class HandModel:
         native,
         steps: int,
         margin: Callable[[mujoco.MjData, np.ndarray], np.ndarray] | None = None,
+        watch: Callable[[mujoco.MjData], None] | None = None,
     ) -> Clipping:
         """Run ``steps`` physics steps driving the hand to ``native`` as a robot's low-level controller does (one
         control step of TaskEnv): the command is limited to what the arm and the finger actuators can do in the
         step (``self.limits``), then the targets ramp from the last command to the limited one in COMMAND_UPDATES
-        even updates and end on it. Returns the step's Clipping (the command's excess over each limit).
-        ``margin(data, controls)``: the controls to execute for the commanded ones (``sim.grasp_margin``)."""
+        even updates and end on it, each wrist target held back where the weld would push past the arm's force
+        limits (``self.wrist_force``). Returns the step's Clipping (the command's excess over each limit).
+        ``margin(data, controls)``: the controls to execute for the commanded ones (``sim.grasp_margin``);
+        ``watch(data)`` is called after each target update's physics steps (``object_speed``)."""
         start = self.targets(data)
         velocity = data.qvel[self.free_dof : self.free_dof + 6]
         wanted = self._targets_of(native)
@@ -131,9 +138,15 @@ class HandModel:
             wanted = (*wanted[:2], margin(data, wanted[2]))
         end, clipping = self.limits.limit(start, wanted, velocity, steps * model.opt.timestep)
         counts, fractions = _update_schedule(steps)
-        for count, *targets in zip(counts, *self.ramp(start, end, fractions), strict=True):
-            self._set_target(data, targets)
-            mujoco.mj_step(model, data, nstep=count)
+        for count, position, quat, controls in zip(counts, *self.ramp(start, end, fractions), strict=True):
+            while count:
+                held_position, held_quat, pushing = self.wrist_force(data, position, quat)
+                self._set_target(data, (held_position, held_quat, controls))
+                steps = 1 if pushing else count
+                mujoco.mj_step(model, data, nstep=steps)
+                count -= steps
+            if watch is not None:
+                watch(data)
         return clipping
 
     def targets(self, data: mujoco.MjData) -> Targets:

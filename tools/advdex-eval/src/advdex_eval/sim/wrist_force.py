@@ -1,0 +1,71 @@
+"""How hard the arm may push at the wrist (docs/sim-models.md, "Wrist force"): the weld that drives the wrist has
+no force limit of its own, so a target below what the hand touches pressed objects into the table with 1-4 kN
+and up to 5 cm of penetration, which the contacts then released as a throw (a can at 8.7 m/s, 5 m away). A real
+arm's controller stops pushing well before that; ``WristForceLimit`` holds the wrist's target back to where the
+weld's force and torque stay within the limits. It acts where the weld pushes harder than moving the hand freely
+needs (its weight and the arm's top acceleration), and then ``HandModel.drive`` applies it at every physics step;
+a hand moving freely is driven as before, at the 10 target updates of a control step."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+# A Panda pushing with its end effector: its payload is 3 kg and its default collision thresholds are 20-100 N,
+# 10-30 N m (franka_ros' setCollisionBehavior). The scripted planner's lifts, pushes, presses and pours need at
+# most 50 N and 20 N m (p99.9 of the weld over 5 DexH13 trials of each task, tool_use's 127 N aside).
+FORCE_LIMIT, TORQUE_LIMIT = 100.0, 30.0  # N, N m
+FREE_ACCELERATION = 1.5 * (9.81 + 13.0)  # m/s^2: gravity and the Panda's 13 m/s^2 (sim.limits), with a margin
+
+
+class WristForceLimit:
+    """The weld ``weld`` (its six constraint rows: force in the world frame, then torque) pulling the body ``root``
+    to the mocap target ``mocap``; ``__call__`` gives the next target, moved back toward the wrist when the weld
+    pushes past the limits."""
+
+    def __init__(
+        self, weld: int, root: int, mocap: int, mass: float, force: float = FORCE_LIMIT, torque: float = TORQUE_LIMIT
+    ):
+        self.weld, self.root, self.mocap = weld, root, mocap
+        self.force, self.torque = force, torque
+        self.free_force = mass * FREE_ACCELERATION  # what moving the hand alone takes
+
+    def __call__(
+        self, data: mujoco.MjData, position: np.ndarray, quat: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, bool]:
+        """(position, quaternion, pushing): the next target, held back where the weld's last force or torque is
+        past its limit; ``pushing`` when the weld pushes harder than the free hand needs (then the caller applies
+        this at every physics step: between target updates the weld could build kilonewtons)."""
+        rows = np.flatnonzero((data.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY) & (data.efc_id == self.weld))
+        if len(rows) != 6:  # no constraint step yet (a reset's first update)
+            return position, quat, False
+        wrench = data.efc_force[rows]
+        force, torque = float(np.linalg.norm(wrench[:3])), float(np.linalg.norm(wrench[3:]))
+        pushing = force > self.free_force
+        if pushing:
+            position = self._held_position(data, position, self.force / force)
+        if torque > self.torque:
+            quat = self._held_quat(data, quat, self.torque / torque)
+        return position, quat, pushing or torque > self.torque
+
+    def _held_position(self, data: mujoco.MjData, position: np.ndarray, share: float) -> np.ndarray:
+        """The target no farther from the wrist than ``share`` of the current target's lead: the weld's pull grows
+        with the lead, so the force it gave at that lead times ``share`` is the limit."""
+        wrist = data.xpos[self.root]
+        allowed = share * float(np.linalg.norm(data.mocap_pos[self.mocap] - wrist))
+        lead = position - wrist
+        length = float(np.linalg.norm(lead))
+        return wrist + lead * (allowed / length) if length > allowed else position
+
+    def _held_quat(self, data: mujoco.MjData, quat: np.ndarray, share: float) -> np.ndarray:
+        """The target turned back toward the wrist's orientation likewise (angles from ``mju_subQuat``)."""
+        wrist, now = data.xquat[self.root], data.mocap_quat[self.mocap]
+        turn_now, turn = np.empty(3), np.empty(3)
+        mujoco.mju_subQuat(turn_now, now, wrist)
+        mujoco.mju_subQuat(turn, quat, wrist)
+        allowed, angle = share * float(np.linalg.norm(turn_now)), float(np.linalg.norm(turn))
+        if angle <= allowed:
+            return quat
+        held = wrist.copy()
+        mujoco.mju_quatIntegrate(held, turn * (allowed / angle), 1.0)
+        return held
