@@ -22,6 +22,9 @@ BOTTLE_GRASP = 0.07  # m over a bottle's bottom: the middle of its body, near it
 # longer than wide (a cube's or a ball's longest extent has no direction); the end spots keep PACK_MARGIN (m) from
 # the walls; a layout's room is LEAST_GAP times its least gap plus each gap up to ROOM (m), less TURN_COST (m) a turn
 ELONGATED_RATIO, PACK_MARGIN, ROOM, TURN_COST, LEAST_GAP = 1.3, 0.01, 0.02, 0.005, 3.0
+# putting down: the planned spot is kept while it clears what lies in the box now by ROOM_NOW (m); else the
+# clearest place on a SPOT_GRID (m) grid
+ROOM_NOW, SPOT_GRID = 0.005, 0.005
 # tool_use: moves at most to line the tip up at the entrance, to within (m); how high the stick is carried (m)
 # when the grip presses it onto the table with over PRESSED times its weight
 LINE_UP_TRIES, LINED_UP, STICK_LIFT, PRESSED = 4, 0.002, 0.015, 15.0
@@ -122,9 +125,10 @@ def separation(a: np.ndarray, b: np.ndarray, direction: np.ndarray) -> float:
 
 
 def pick_into(p: Planner, targets: list[str], box: dict, keys: list[str] | None = None, rounds: int = 3) -> Rows:
-    """Every target into the open box, one after another, each to its own spot, turned as ``packing`` says; the
-    ones not in the box afterwards (dropped, knocked out) are picked again from where they are, ``rounds`` times
-    at most."""
+    """Every target into the open box, one after another, each to its own spot, turned as ``packing`` says, or,
+    when what is in the box already has moved into that spot (a ball or a marker rolls), to where there is room
+    now (``room_now``); the ones not in the box afterwards (dropped, knocked out) are picked again from where they
+    are, ``rounds`` times at most."""
     keys = keys or targets
     lies, spots = packing(p, targets, keys, box)
     for _ in range(rounds):
@@ -135,8 +139,36 @@ def pick_into(p: Planner, targets: list[str], box: dict, keys: list[str] | None 
             yield from p.pick(target, key, height=grasp_height(p, target, key))
             if lie is not None:  # also undoes a turn in the grip
                 yield from align(p, target, key, lie)
-            xy = np.asarray(box["pos"][:2]) + spot
+            inside = [(t, k) for t, k in zip(targets, keys, strict=True) if t != target and in_box(p, t, box)]
+            xy = np.asarray(box["pos"][:2]) + room_now(p, target, key, spot, box, inside)
             yield from p.place(target, xy, floor=0.0, over=box["height"] + 0.04, key=key)
+
+
+def room_now(p: Planner, target: str, key: str | None, spot: np.ndarray, box: dict, inside: list) -> np.ndarray:
+    """Where in the box (xy from its centre) the held ``target``, as it lies in the grip now, goes: its spot when
+    the box is empty or when it clears the walls and the objects in the box (``inside``: (body, key) pairs) by
+    ROOM_NOW as they lie now, else the place on a SPOT_GRID grid over the box's floor that clears them most. Put
+    down on another object, an object rests on it over the rim (pressed into it, it was pushed aside only by an
+    arm without force limits, sim.wrist_force)."""
+    inner, centre = np.asarray(box["inner"], float), np.asarray(box["pos"][:2], float)
+    points = p.points(target, key)[:, :2]
+    shape = (points - points.mean(0))[::8]
+    others = [p.points(body, k)[::8, :2] - centre for body, k in inside]
+
+    def clearance(at: np.ndarray) -> float:
+        placed = shape + at
+        gaps = [float((inner - np.abs(placed)).min())]
+        for other in others:
+            between = other.mean(0) - at
+            directions = [between / max(np.linalg.norm(between), 1e-9), *np.eye(2)]
+            gaps.append(max(separation(placed, other, d) for d in directions))
+        return min(gaps)
+
+    if not others or clearance(spot) >= ROOM_NOW:
+        return spot
+    axes = [np.arange(-half, half + 1e-9, SPOT_GRID) for half in inner]
+    grid = np.array([(x, y) for x in axes[0] for y in axes[1]])
+    return grid[int(np.argmax([clearance(at) for at in grid]))]
 
 
 def align(p: Planner, body: str, key: str | None, direction: np.ndarray) -> Rows:

@@ -16,6 +16,8 @@ import numpy as np
 # most 50 N and 20 N m (p99.9 of the weld over 5 DexH13 trials of each task, tool_use's 127 N aside).
 FORCE_LIMIT, TORQUE_LIMIT = 100.0, 30.0  # N, N m
 FREE_ACCELERATION = 1.5 * (9.81 + 13.0)  # m/s^2: gravity and the Panda's 13 m/s^2 (sim.limits), with a margin
+# as a plain int: numpy compares an array with the pybind enum element by element in Python (0.4 ms, not 3 us)
+EQUALITY = int(mujoco.mjtConstraint.mjCNSTR_EQUALITY)
 
 
 class WristForceLimit:
@@ -36,7 +38,7 @@ class WristForceLimit:
         """(position, quaternion, pushing): the next target, held back where the weld's last force or torque is
         past its limit; ``pushing`` when the weld pushes harder than the free hand needs (then the caller applies
         this at every physics step: between target updates the weld could build kilonewtons)."""
-        rows = np.flatnonzero((data.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY) & (data.efc_id == self.weld))
+        rows = np.flatnonzero((data.efc_type == EQUALITY) & (data.efc_id == self.weld))
         if len(rows) != 6:  # no constraint step yet (a reset's first update)
             return position, quat, False
         wrench = data.efc_force[rows]

@@ -25,6 +25,12 @@ HOME_KEY = "home"
 VARIANTS = ("default", "unseen_objects", "unseen_env", "omnishare_unseen", "hoi4d")
 ENV_VARIANTS = ("default", "unseen_env", "hoi4d")  # the variants that change the environment only
 FLOOR_Z = -0.75
+# The floor resists rolling (condim 6; MuJoCo's rolling friction is a length: the lever of the resisting torque),
+# as a lab floor does: without it a ball or a can knocked off the table rolled on for 4-17 m across the infinite
+# plane in the rest of a trial; with 2 mm (a 7 cm ball's rolling coefficient about 0.06, a carpet's) it stops within
+# about a metre. The table keeps condim 3: rolling friction on every object's table contacts cost 2-3 times the
+# physics step.
+FLOOR_ROLLING = 0.002
 # Home: the canonical wrist (MANO J0) 12 cm behind the workspace, 22 cm up, palm down, fingers along +x (canonical
 # -X), thumb side +y (canonical +Z); the same JAAS wrist pose for every embodiment.
 HOME_ROTATION = np.array([[-1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 1.0, 0.0]])
@@ -135,6 +141,7 @@ class Scene:
         table.size, table.pos = [*(hi - lo) / 2, 0.02], [*(hi + lo) / 2, -0.02]
         floor = world.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[2, 2, 0.1], rgba=[0.3] * 3 + [1])
         floor.pos = [0, 0, FLOOR_Z]
+        floor.condim, floor.friction = 6, [*FRICTION[:2], FLOOR_ROLLING]
         for geom in (table, floor):
             geom.contype, geom.conaffinity = STATIC
         direction = np.asarray(self.look.light_dir) / np.linalg.norm(self.look.light_dir)
