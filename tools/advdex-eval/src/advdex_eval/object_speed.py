@@ -38,7 +38,10 @@ class ObjectSpeed:
             return
         z = data.xpos[self.bodies, 2]
         np.maximum(self.peak_z, z, out=self.peak_z)
-        speed2 = np.square(data.qvel[self.dofs]).reshape(-1, 3).sum(axis=1)
+        velocity = data.qvel[self.dofs].reshape(-1, 3)
+        speed2 = np.einsum("ij,ij->i", velocity, velocity)
+        if speed2.max() <= self.top * self.top:  # what falling explains only lowers it: no new maximum
+            return
         excess2 = speed2 - 2.0 * GRAVITY * (self.peak_z - z)
         k = int(np.argmax(excess2))
         if excess2[k] > self.top * self.top:

@@ -28,6 +28,8 @@ ROOM_NOW, SPOT_GRID = 0.005, 0.005
 # tool_use: moves at most to line the tip up at the entrance, to within (m); how high the stick is carried (m)
 # when the grip presses it onto the table with over PRESSED times its weight
 LINE_UP_TRIES, LINED_UP, STICK_LIFT, PRESSED = 4, 0.002, 0.015, 15.0
+# push_cube: how far behind the cube's corner the closed grip comes down (m), the first that does not land on it
+PUSH_STANDOFFS = (0.035, 0.055, 0.075)
 LIE_DIRECTIONS = [np.array([np.cos(a), np.sin(a)]) for a in np.radians([0, 45, 90, 135])]  # besides as it lies
 
 
@@ -210,8 +212,8 @@ def stack_bottle(p: Planner, info: dict) -> Rows:
 
 
 def push_cube(p: Planner, info: dict, tries: int = 4) -> Rows:
-    """Closed grip behind the cube, lowered to its middle, pushed along the line to the target; corrected from
-    where the cube ended, up to ``tries`` pushes."""
+    """Closed grip behind the cube, lowered to its middle (lowered again farther back when the hand came down on
+    the cube), pushed along the line to the target; corrected from where the cube ended, up to ``tries`` pushes."""
     body, goal = info["target"], np.asarray(info["goal"]["pos"][:2])
     closed = p.grip.posture(0.0)
     for _ in range(tries):
@@ -224,10 +226,13 @@ def push_cube(p: Planner, info: dict, tries: int = 4) -> Rows:
         yaw = np.arctan2(direction[1], direction[0]) + np.pi / 2  # the pinch axis across the push
         yaw = min((yaw, yaw + np.pi), key=p.comfort)
         z = float(points[:, 2].min()) + 0.02
-        start = np.array([*(cube - direction * (half * np.sqrt(2) + 0.035)), z])
         end = np.array([*(goal - direction * (half + 0.012)), z])
-        yield p.go(p.hand_at(start + [0, 0, 0.08], yaw, fingers=closed))
-        yield p.go(p.hand_at(start, yaw, fingers=closed), 0.7)
+        for standoff in PUSH_STANDOFFS:  # farther back when the hand came down on the cube
+            start = np.array([*(cube - direction * (half * np.sqrt(2) + standoff)), z])
+            yield p.go(p.hand_at(start + [0, 0, 0.08], yaw, fingers=closed))
+            yield p.go(p.hand_at(start, yaw, fingers=closed), 0.7)
+            if not p.stopped_short():
+                break
         yield p.go(p.hand_at(end, yaw, fingers=closed), max(1.0, np.linalg.norm(end - start) / 0.12))
         yield p.hold(0.3)
         yield p.go(

@@ -49,6 +49,7 @@ DRIFT = 0.003  # m: a pinch's wrist moves to where its tips' midpoint touches th
 # (the DexH13's: 3.1-20 mm for objects under 6.5 cm wide, 0.8-2.9 mm for 6.5-7.5 cm, 3.6 mm over 7.5; the
 # human hand's 3.0-3.9 mm under 1.75 cm, 0-2.9 mm over; the gripper's 0)
 FLOOR_CLEARANCE = 0.005  # m the hand's lowest point keeps above the bottom of an object it wraps
+STOPPED_SHORT = 0.005  # m: a wrist this far from its last command at the end of a move was stopped on the way
 # the share of its pinch closing that the thumb makes in a side pinch (no wrap: the DexH13's bottles). Closed all
 # the way, the thumb, high on the bottle against the index only, and the fingers stacked below it make a couple
 # that tilts the bottle in the grip; much less and the thumb does not hold it (docs/planner.md, "Constants")
@@ -254,6 +255,12 @@ class Planner:
 
     def hold(self, seconds: float) -> np.ndarray:
         return self.go(self.pose, seconds)
+
+    def stopped_short(self) -> bool:
+        """Whether the wrist stopped more than STOPPED_SHORT from the last commanded pose: the hand came down on
+        something, and the arm's force limit holds it there (sim.wrist_force)."""
+        hand = np.asarray(self.env.observation()["state"], float)[jaas.hand_slice("right")]
+        return float(np.linalg.norm(jaas_to_wrist(hand)[1] - self.pose.position)) > STOPPED_SHORT
 
     # ------------------------------------------------------------------ skills
 

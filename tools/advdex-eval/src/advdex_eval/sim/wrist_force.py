@@ -31,6 +31,7 @@ class WristForceLimit:
         self.weld, self.root, self.mocap = weld, root, mocap
         self.force, self.torque = force, torque
         self.free_force = mass * FREE_ACCELERATION  # what moving the hand alone takes
+        self._start: int | None = None
 
     def __call__(
         self, data: mujoco.MjData, position: np.ndarray, quat: np.ndarray
@@ -38,17 +39,31 @@ class WristForceLimit:
         """(position, quaternion, pushing): the next target, held back where the weld's last force or torque is
         past its limit; ``pushing`` when the weld pushes harder than the free hand needs (then the caller applies
         this at every physics step: between target updates the weld could build kilonewtons)."""
-        rows = np.flatnonzero((data.efc_type == EQUALITY) & (data.efc_id == self.weld))
-        if len(rows) != 6:  # no constraint step yet (a reset's first update)
+        start = self._rows(data)
+        if start is None:  # no constraint step yet (a reset's first update)
             return position, quat, False
-        wrench = data.efc_force[rows]
-        force, torque = float(np.linalg.norm(wrench[:3])), float(np.linalg.norm(wrench[3:]))
+        wrench = data.efc_force[start : start + 6]
+        force, torque = float(np.sqrt(wrench[:3] @ wrench[:3])), float(np.sqrt(wrench[3:] @ wrench[3:]))
         pushing = force > self.free_force
         if pushing:
             position = self._held_position(data, position, self.force / force)
         if torque > self.torque:
             quat = self._held_quat(data, quat, self.torque / torque)
         return position, quat, pushing or torque > self.torque
+
+    def _rows(self, data: mujoco.MjData) -> int | None:
+        """The first of the weld's six constraint rows: equality rows come first and stay put while the model's
+        equalities do, so the last one found is checked before it is looked for again."""
+        start = self._start
+        if (
+            start is None
+            or start + 6 > data.nefc
+            or data.efc_id[start] != self.weld
+            or data.efc_type[start] != EQUALITY
+        ):
+            rows = np.flatnonzero((data.efc_type == EQUALITY) & (data.efc_id == self.weld))
+            start = self._start = int(rows[0]) if len(rows) == 6 else None
+        return start
 
     def _held_position(self, data: mujoco.MjData, position: np.ndarray, share: float) -> np.ndarray:
         """The target no farther from the wrist than ``share`` of the current target's lead: the weld's pull grows
