@@ -138,13 +138,21 @@ class HandModel:
             wanted = (*wanted[:2], margin(data, wanted[2]))
         end, clipping = self.limits.limit(start, wanted, velocity, steps * model.opt.timestep)
         counts, fractions = _update_schedule(steps)
-        for count, position, quat, controls in zip(counts, *self.ramp(start, end, fractions), strict=True):
+        positions, quats, controls = self.ramp(start, end, fractions)
+        for k, count in enumerate(counts):
+            position, quat, held = positions[k], quats[k], False
             while count:
                 held_position, held_quat, pushing = self.wrist_force(data, position, quat)
-                self._set_target(data, (held_position, held_quat, controls))
+                held = held or held_position is not position or held_quat is not quat
+                self._set_target(data, (held_position, held_quat, controls[k]))
                 steps = 1 if pushing else count
                 mujoco.mj_step(model, data, nstep=steps)
                 count -= steps
+            if held and k + 1 < len(counts):
+                # the rest of the ramp from where the target was held: sent back onto the planned ramp at once,
+                # the weld jerked the hand by the whole shortfall (659 N in one step tossed a box out of a grip)
+                rest = (fractions[k + 1 :] - fractions[k]) / (1.0 - fractions[k])
+                positions[k + 1 :], quats[k + 1 :], _ = self.ramp((held_position, held_quat, controls[k]), end, rest)
             if watch is not None:
                 watch(data)
         return clipping
