@@ -16,6 +16,7 @@ import numpy as np
 # most 50 N and 20 N m (p99.9 of the weld over 5 DexH13 trials of each task, tool_use's 127 N aside).
 FORCE_LIMIT, TORQUE_LIMIT = 100.0, 30.0  # N, N m
 FREE_ACCELERATION = 1.5 * (9.81 + 13.0)  # m/s^2: gravity and the Panda's 13 m/s^2 (sim.limits), with a margin
+LEAST_LEAD = 1e-4  # m: the lead a held target may always grow from (a target on the wrist would stay there)
 # as a plain int: numpy compares an array with the pybind enum element by element in Python (0.4 ms, not 3 us)
 EQUALITY = int(mujoco.mjtConstraint.mjCNSTR_EQUALITY)
 
@@ -32,24 +33,33 @@ class WristForceLimit:
         self.force, self.torque = force, torque
         self.free_force = mass * FREE_ACCELERATION  # what moving the hand alone takes
         self._start: int | None = None
+        self._data: mujoco.MjData | None = None  # the simulation the hold below belongs to
+        self.holding = False  # the target is held back, or was at the last call
 
     def __call__(
         self, data: mujoco.MjData, position: np.ndarray, quat: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, bool]:
-        """(position, quaternion, pushing): the next target, held back where the weld's last force or torque is
-        past its limit; ``pushing`` when the weld pushes harder than the free hand needs (then the caller applies
-        this at every physics step: between target updates the weld could build kilonewtons)."""
+        """(position, quaternion, holding): the next target, held back where the weld's last force or torque is
+        past its limit; ``holding`` from when the weld pushes harder than the free hand needs until the target has
+        caught up with the plan's (the caller applies this at every physics step meanwhile: between target
+        updates the weld could build kilonewtons). While holding, the target's lead may grow by at most
+        FORCE_LIMIT / max(force, free_force) a step: were it let go at once when the pressing eased, the weld would
+        jerk the pressed hand the whole shortfall (1.1 kN in one step tossed a box out of the grip)."""
+        if data is not self._data:  # a new simulation (TaskEnv's reset makes a new MjData)
+            self._data, self.holding = data, False
         start = self._rows(data)
         if start is None:  # no constraint step yet (a reset's first update)
             return position, quat, False
         wrench = data.efc_force[start : start + 6]
         force, torque = float(np.sqrt(wrench[:3] @ wrench[:3])), float(np.sqrt(wrench[3:] @ wrench[3:]))
-        pushing = force > self.free_force
-        if pushing:
-            position = self._held_position(data, position, self.force / force)
+        self.holding = self.holding or force > self.free_force
+        if self.holding:
+            held = self._held_position(data, position, self.force / max(force, self.free_force))
+            self.holding = held is not position or force > self.free_force
+            position = held
         if torque > self.torque:
             quat = self._held_quat(data, quat, self.torque / torque)
-        return position, quat, pushing or torque > self.torque
+        return position, quat, self.holding or torque > self.torque
 
     def _rows(self, data: mujoco.MjData) -> int | None:
         """The first of the weld's six constraint rows: equality rows come first and stay put while the model's
@@ -69,7 +79,7 @@ class WristForceLimit:
         """The target no farther from the wrist than ``share`` of the current target's lead: the weld's pull grows
         with the lead, so the force it gave at that lead times ``share`` is the limit."""
         wrist = data.xpos[self.root]
-        allowed = share * float(np.linalg.norm(data.mocap_pos[self.mocap] - wrist))
+        allowed = share * max(float(np.linalg.norm(data.mocap_pos[self.mocap] - wrist)), LEAST_LEAD)
         lead = position - wrist
         length = float(np.linalg.norm(lead))
         return wrist + lead * (allowed / length) if length > allowed else position
