@@ -17,6 +17,9 @@ import numpy as np
 FORCE_LIMIT, TORQUE_LIMIT = 100.0, 30.0  # N, N m
 FREE_ACCELERATION = 1.5 * (9.81 + 13.0)  # m/s^2: gravity and the Panda's 13 m/s^2 (sim.limits), with a margin
 LEAST_LEAD = 1e-4  # m: the lead a held target may always grow from (a target on the wrist would stay there)
+# m a physics step (1 cm/s) a held target always gains toward the plan's: pressed at the limit, the share alone let
+# it gain nothing, and a gripper's jaw wedged on the basket's rim at 100 N stayed there for the rest of the trial
+CREEP = 2e-5
 # as a plain int: numpy compares an array with the pybind enum element by element in Python (0.4 ms, not 3 us)
 EQUALITY = int(mujoco.mjtConstraint.mjCNSTR_EQUALITY)
 
@@ -79,7 +82,7 @@ class WristForceLimit:
         """The target no farther from the wrist than ``share`` of the current target's lead: the weld's pull grows
         with the lead, so the force it gave at that lead times ``share`` is the limit."""
         wrist = data.xpos[self.root]
-        allowed = share * max(float(np.linalg.norm(data.mocap_pos[self.mocap] - wrist)), LEAST_LEAD)
+        allowed = share * max(float(np.linalg.norm(data.mocap_pos[self.mocap] - wrist)), LEAST_LEAD) + CREEP
         lead = position - wrist
         length = float(np.linalg.norm(lead))
         return wrist + lead * (allowed / length) if length > allowed else position
