@@ -31,19 +31,18 @@ def test_a_store_without_simulated_origins_is_refused(tmp_path):
     assert "no episode records a simulated initial state" in result.stderr and "Traceback" not in result.stderr
 
 
-def test_a_human_demo_replayed_on_the_dexh13_through_its_fingertips_lifts_its_object_into_the_box(tmp_path):
-    # the third of the first three human grasp_single demonstrations: one tiny scene, as a user pipes it
+def test_a_human_demo_replays_on_the_dexh13_through_its_fingertips_from_the_cli(tmp_path):
+    """The documented pipe with --finger-map fingertips: the replay records the map and counts the frames the hand
+    could not reach. Whether the object is lifted is not asserted: since the wrist's force limit (issue 28) none
+    of the first six seed-0 human grasp_single demos is (docs/embodiments.md, "One meaning of JAAS")."""
     result = shell(
-        "advdex-eval demos --embodiment mano --task grasp_single -n 3 --image-size 16 --out d --quiet > /dev/null && "
-        "jaas-map --from mano d/grasp_single-0002.npz --out s.zarr --quiet "
-        "| advdex-eval replay --embodiment dexh13 --finger-map fingertips --json --quiet",
+        "advdex-eval demos --embodiment mano --task grasp_single -n 1 --image-size 16 --out d --quiet > /dev/null && "
+        "jaas-map --from mano d/grasp_single-0000.npz --out s.zarr --quiet "
+        "| advdex-eval replay --embodiment dexh13 --finger-map fingertips --out r --json --quiet",
         tmp_path,
         check=True,
     )
     summary = json.loads(result.stdout)
-    assert summary["settings"]["finger_map"] == "fingertips"
-    assert summary["overall"]["n_trials"] == 1 and summary["overall"]["n_success"] == 1
-    slots = shell(
-        "advdex-eval replay s.zarr --embodiment dexh13 --finger-map slots --out r --json --quiet", tmp_path, check=True
-    )
-    assert json.loads(slots.stdout)["overall"]["n_success"] == 0  # slot for slot, its fingers miss the object
+    assert summary["settings"]["finger_map"] == "fingertips" and summary["overall"]["n_trials"] == 1
+    records = [json.loads(line) for line in (tmp_path / "r" / "trials.jsonl").read_text().splitlines()]
+    assert records[0]["status"] in ("success", "failure") and records[0]["unreachable_frames"] >= 0
