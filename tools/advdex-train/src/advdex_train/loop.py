@@ -178,7 +178,7 @@ class Trainer:
         note(
             f"advdex-train: recipe {run.recipe.name}, stage {cfg.stage}, {len(self.mixture.sources)} stores, "
             f"domains {shares} (discriminator weights), {size:.2f}M parameters, {info.world} x {info.device}, "
-            f"{torch.get_num_threads()} threads, {'fp32' if self.autocast is None else 'bf16 autocast'}, from step "
+            f"{'fp32' if self.autocast is None else 'bf16 autocast'}, {torch.get_num_threads()} threads, from step "
             f"{self.step}",
             quiet=quiet,
         )
