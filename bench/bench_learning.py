@@ -216,11 +216,10 @@ def curve_run(work: Path, learner: str, task: str, n: int, args, log: Path) -> d
         summary_ = summary(folder)["tasks"][task]
         result = {"successes": summary_["n_success"], "trials": summary_["n_trials"]}
     else:
-        limit = f" --time-limit {args.time_limit}" if args.time_limit else ""
         stage(
             trials,
             f"{reference} trials {model} --task {task} --trials {args.trials} --replan {args.replan}"
-            f"{limit} --json {trials}",
+            f"{limit_option(args)} --json {trials}",
             log,
         )
         result = {k: json.loads(trials.read_text())[k] for k in ("successes", "trials")}
@@ -240,11 +239,15 @@ def curve_run(work: Path, learner: str, task: str, n: int, args, log: Path) -> d
     }
 
 
+def limit_option(args) -> str:
+    return f" --time-limit {args.time_limit}" if args.time_limit else ""
+
+
 def trials_command(policy: str, task: str, args, folder: Path) -> str:
-    limit = f" --time-limit {args.time_limit}" if args.time_limit else ""
     return (
         f"advdex-eval trials --policy {policy} --tasks {task} --embodiment dexh13 --image-size 48 "
-        f"--trials {args.trials} --replan {args.replan} --workers 2{limit} --out {folder} --overwrite --quiet"
+        f"--trials {args.trials} --replan {args.replan} --workers 2{limit_option(args)} --out {folder} "
+        "--overwrite --quiet"
     )
 
 

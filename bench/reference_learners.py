@@ -139,10 +139,11 @@ def predict(args) -> None:
     """A prediction store of every ``--every``-th frame (hand-metrics scores it beside holding still)."""
     from advdex_common.predictions import write_predictions
     from advdex_common.store import WindowDataset, open_store
+    from advdex_eval.predict import sample_frames
 
     model, store = load(args.model), open_store(args.store)
     windows = WindowDataset(store, horizon=model.policy.config.horizon, images=True)
-    pairs = [(e, t) for e in range(store.n_episodes) for t in range(0, _length(store, e), args.every)]
+    pairs = list(zip(*(a.tolist() for a in sample_frames(store.episode_ends, args.every)), strict=True))
     items = [windows.window(e, t) for e, t in pairs]
     pred, masks = [], []
     for k in range(0, len(items), 64):
@@ -170,11 +171,6 @@ def predict(args) -> None:
         overwrite=True,
     )
     print(args.pred)
-
-
-def _length(store, e: int) -> int:
-    s = store.episode_slice(e)
-    return s.stop - s.start
 
 
 class RegressorPolicy:
